@@ -1,0 +1,74 @@
+//! The renderer's one error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong while reading a scene, loading geometry or writing outputs.
+///
+/// Every variant that concerns a file names it, so that a user reading the message knows which
+/// input to fix.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file concerned.
+        path: PathBuf,
+        /// The underlying I/O error.
+        source: std::io::Error,
+    },
+    /// The scene file is not valid TOML or does not match the scene schema.
+    #[error("{path}: {message}")]
+    SceneSyntax {
+        /// The scene file.
+        path: PathBuf,
+        /// What the parser reported (includes the key and the line).
+        message: String,
+    },
+    /// A scene value is out of range or inconsistent.
+    #[error("{path}: `{key}`: {message}")]
+    SceneValue {
+        /// The scene file.
+        path: PathBuf,
+        /// The dotted key at fault, e.g. `camera.fov_deg`.
+        key: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A mesh file is malformed or cannot serve as a closed body.
+    #[error("{path}: {message}")]
+    Mesh {
+        /// The mesh file (or a description of an in-memory mesh).
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// An image or sidecar could not be encoded.
+    #[error("{path}: cannot write output: {message}")]
+    Output {
+        /// The output file.
+        path: PathBuf,
+        /// The encoder's message.
+        message: String,
+    },
+}
+
+impl RenderError {
+    /// Shorthand for an I/O error on `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        RenderError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// Shorthand for a mesh error on `path`.
+    pub fn mesh(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        RenderError::Mesh {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Result alias for the renderer.
+pub type Result<T, E = RenderError> = std::result::Result<T, E>;

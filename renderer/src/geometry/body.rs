@@ -1,0 +1,179 @@
+//! The rendered body: a triangle mesh behind a BVH, or an analytic sphere or ellipsoid.
+
+use glam::{DVec3, Vec3A};
+
+use super::bvh::{MeshBvh, to_f32};
+use super::mesh::TriMesh;
+
+/// The geometry of a body, with what shading needs at a hit.
+pub enum Shape {
+    /// A closed triangle mesh.
+    Mesh {
+        /// The mesh (vertices in scene units).
+        mesh: TriMesh,
+        /// Its BVH.
+        bvh: MeshBvh,
+        /// Outward unit face normals, one per face.
+        face_normals: Vec<Vec3A>,
+        /// Vertex normals, when the scene asks for smooth shading.
+        vertex_normals: Option<Vec<Vec3A>>,
+    },
+    /// An axis-aligned ellipsoid (a sphere when the radii are equal), intersected exactly.
+    Ellipsoid {
+        /// Centre.
+        center: DVec3,
+        /// Semi-axes along x, y, z.
+        radii: DVec3,
+    },
+}
+
+/// A surface point hit by a ray.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceHit {
+    /// Distance along the ray.
+    pub t: f32,
+    /// World position.
+    pub position: Vec3A,
+    /// Outward geometric normal (of the face, or of the analytic surface).
+    pub geometric_normal: Vec3A,
+    /// Normal used for shading (equal to the geometric one unless smooth shading is on).
+    pub shading_normal: Vec3A,
+}
+
+/// A body ready to be traced: its shape, centre of mass and size.
+pub struct Body {
+    /// The geometry.
+    pub shape: Shape,
+    /// Centre of mass: the volume centroid (uniform density).
+    pub center_of_mass: DVec3,
+    /// Radius of the bounding sphere about the centre of mass.
+    pub bounding_radius: f64,
+    /// Offset applied along the geometric normal to secondary-ray origins.
+    pub ray_epsilon: f32,
+}
+
+impl Body {
+    /// A body from a mesh. `smooth` interpolates vertex normals for shading.
+    pub fn from_mesh(mesh: TriMesh, smooth: bool) -> Body {
+        let props = mesh.mass_properties();
+        let bounding_radius = mesh.max_distance_from(props.centroid);
+        let bvh = MeshBvh::build(&mesh);
+        let face_normals = (0..mesh.faces.len())
+            .map(|i| to_f32(mesh.face_normal(i)))
+            .collect();
+        let vertex_normals =
+            smooth.then(|| mesh.vertex_normals().into_iter().map(to_f32).collect());
+        let extent = mesh
+            .vertices
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs().max_element()));
+        Body {
+            shape: Shape::Mesh {
+                mesh,
+                bvh,
+                face_normals,
+                vertex_normals,
+            },
+            center_of_mass: props.centroid,
+            bounding_radius,
+            // Float error of a hit point grows with the coordinates' magnitude; stay well above it
+            // yet far below any surface detail.
+            ray_epsilon: (extent * 2e-6).max(bounding_radius * 1e-6) as f32,
+        }
+    }
+
+    /// An analytic ellipsoid (a sphere when all radii are equal).
+    pub fn ellipsoid(center: DVec3, radii: DVec3) -> Body {
+        Body {
+            shape: Shape::Ellipsoid { center, radii },
+            center_of_mass: center,
+            bounding_radius: radii.max_element(),
+            ray_epsilon: 0.0,
+        }
+    }
+
+    /// True for shapes that cannot shadow or light themselves (analytic convex bodies).
+    pub fn is_convex(&self) -> bool {
+        matches!(self.shape, Shape::Ellipsoid { .. })
+    }
+
+    /// The first surface point along `origin + t·dir` (`dir` unit), `tmin < t < tmax`.
+    #[inline]
+    pub fn intersect(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> Option<SurfaceHit> {
+        match &self.shape {
+            Shape::Mesh {
+                mesh,
+                bvh,
+                face_normals,
+                vertex_normals,
+            } => {
+                let hit = bvh.closest_hit(origin, dir, tmin, tmax)?;
+                let ng = face_normals[hit.face as usize];
+                let shading_normal = match vertex_normals {
+                    None => ng,
+                    Some(vn) => {
+                        let f = mesh.faces[hit.face as usize];
+                        let n = (1.0 - hit.b1 - hit.b2) * vn[f[0] as usize]
+                            + hit.b1 * vn[f[1] as usize]
+                            + hit.b2 * vn[f[2] as usize];
+                        n.normalize_or(ng)
+                    }
+                };
+                Some(SurfaceHit {
+                    t: hit.t,
+                    position: origin + hit.t * dir,
+                    geometric_normal: ng,
+                    shading_normal,
+                })
+            }
+            Shape::Ellipsoid { center, radii } => {
+                let o = (origin.as_dvec3() - *center) / *radii;
+                let d = dir.as_dvec3() / *radii;
+                let a = d.length_squared();
+                let b = o.dot(d);
+                let c = o.length_squared() - 1.0;
+                let disc = b * b - a * c;
+                if disc < 0.0 {
+                    return None;
+                }
+                let sq = disc.sqrt();
+                // Numerically stable roots.
+                let q = -(b + b.signum() * sq);
+                let (t0, t1) = {
+                    let r0 = q / a;
+                    let r1 = c / q;
+                    if r0 < r1 { (r0, r1) } else { (r1, r0) }
+                };
+                let t = [t0, t1]
+                    .into_iter()
+                    .find(|&t| t > tmin as f64 && t < tmax as f64)?;
+                let p_local = o + t * d;
+                let n = (p_local / *radii).normalize();
+                let nf = to_f32(n);
+                Some(SurfaceHit {
+                    t: t as f32,
+                    position: to_f32(*center + p_local * *radii),
+                    geometric_normal: nf,
+                    shading_normal: nf,
+                })
+            }
+        }
+    }
+
+    /// True when nothing of the body blocks `origin + t·dir`, `tmin < t < tmax`.
+    #[inline]
+    pub fn unoccluded(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> bool {
+        match &self.shape {
+            Shape::Mesh { bvh, .. } => bvh.unoccluded(origin, dir, tmin, tmax),
+            Shape::Ellipsoid { .. } => self.intersect(origin, dir, tmin, tmax).is_none(),
+        }
+    }
+
+    /// Number of triangles (0 for analytic shapes).
+    pub fn triangle_count(&self) -> usize {
+        match &self.shape {
+            Shape::Mesh { mesh, .. } => mesh.faces.len(),
+            Shape::Ellipsoid { .. } => 0,
+        }
+    }
+}
