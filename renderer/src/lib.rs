@@ -6,6 +6,7 @@
 //! into a radiance image, the [`sensor`] model into digital numbers, and [`image_out`] writes
 //! both with the ground-truth sidecar. Conventions are those of the project's `CONVENTIONS.md`.
 
+pub mod cube;
 pub mod error;
 pub mod geometry;
 pub mod output;

@@ -1,0 +1,32 @@
+//! The study's shape space: the shape hyper-cube.
+//!
+//! Fifteen base models sit at the centre and corners of layers 1, 5 and 9 of a 9×9×9 cube
+//! ([`spec`], [`layout`]); intermediates are made along lines between them with the morphing
+//! operator ⊕ ([`morph`]): `S_w = w·S1 ⊕ (1 − w)·S2`. Every model is normalised ([`normalise`]):
+//! centre of mass at the origin, principal axes along x (longest) / y / z (shortest), largest
+//! vertex distance 1. [`build`] writes the cube to disk (one OBJ and record per model,
+//! `cube.json`, a contact sheet), resumably.
+//!
+//! Base models come from a shapes directory, or, without one, from the built-in [`analogs`]
+//! (generated shapes with the bodies' published dimensions, labelled as analogs everywhere).
+//! Optional seeded surface detail (craters, boulders, roughness) is in [`detail`]. Shape figures
+//! (elongation, irregularity) are defined in [`measures`].
+
+pub mod analogs;
+pub mod build;
+pub mod closest;
+pub mod detail;
+pub mod hull;
+pub mod layout;
+pub mod measures;
+pub mod morph;
+pub mod normalise;
+pub mod rng;
+pub mod sheet;
+pub mod spec;
+
+pub use build::{BuildOptions, CubeReport, ModelRecord, Progress, build_cube};
+pub use layout::{ModelKind, ModelPlan, plan, standard_lines};
+pub use morph::{MorphOptions, Projection, Target, morph};
+pub use normalise::normalise;
+pub use spec::CubeSpec;

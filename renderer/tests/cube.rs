@@ -1,0 +1,311 @@
+//! The shape cube end to end: the shipped spec's layout, error messages for bad base files, a
+//! small analog cube with resuming, and (when `SHAPECUBE_SHAPES_DIR` is set) the real models.
+
+use std::path::{Path, PathBuf};
+
+use renderer::cube::layout::ModelKind;
+use renderer::cube::morph::{MorphOptions, Target, morph, refine};
+use renderer::cube::spec::LineSpec;
+use renderer::cube::{BuildOptions, CubeSpec, build_cube, normalise, plan, standard_lines};
+use renderer::geometry::TriMesh;
+
+fn spec_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/cube.toml")
+}
+
+fn shipped() -> CubeSpec {
+    CubeSpec::load(&spec_path()).expect("scenes/cube.toml parses")
+}
+
+fn shapes_dir() -> Option<PathBuf> {
+    match std::env::var_os("SHAPECUBE_SHAPES_DIR") {
+        Some(d) => {
+            let d = PathBuf::from(d);
+            // Relative paths are taken from the workspace root (CI sets `../shared/shapes`).
+            Some(if d.is_absolute() {
+                d
+            } else {
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(d)
+            })
+        }
+        None => {
+            println!("skipped: SHAPECUBE_SHAPES_DIR not set");
+            None
+        }
+    }
+}
+
+#[test]
+fn layout_gives_the_study_coordinates() {
+    let spec = shipped();
+    let expect = [
+        ("Bennu", [1, 5, 5]),
+        ("Pallas", [1, 9, 1]),
+        ("Juno", [1, 9, 9]),
+        ("Iris", [1, 1, 1]),
+        ("Flora", [1, 1, 9]),
+        ("Astraea", [5, 5, 5]),
+        ("Lutetia", [5, 9, 1]),
+        ("Gaspra", [5, 9, 9]),
+        ("Ida", [5, 1, 1]),
+        ("Parthenope", [5, 1, 9]),
+        ("Eros", [9, 5, 5]),
+        ("Toutatis", [9, 9, 1]),
+        ("Mithra", [9, 9, 9]),
+        ("Itokawa", [9, 1, 1]),
+        ("67P", [9, 1, 9]),
+    ];
+    assert_eq!(spec.bases.len(), 15);
+    for (name, c) in expect {
+        let b = spec.bases.iter().find(|b| b.name == name).expect(name);
+        assert_eq!(b.coords, c, "{name}");
+    }
+    let parthenope = spec.bases.iter().find(|b| b.name == "Parthenope").unwrap();
+    assert_eq!(parthenope.file, "hebe.obj");
+    assert_eq!(parthenope.display_name(), "Hebe (stand-in for Parthenope)");
+    // The lines are exactly the study's rules.
+    let mut a: Vec<LineSpec> = spec.lines.clone();
+    let mut b = standard_lines();
+    let key = |l: &LineSpec| (l.from, l.to);
+    a.sort_by_key(key);
+    b.sort_by_key(key);
+    assert_eq!(a, b);
+    let models = plan(&spec).unwrap();
+    assert_eq!(models.len(), 135);
+    let name_at = |c: [u8; 3]| {
+        spec.bases
+            .iter()
+            .find(|b| b.coords == c)
+            .unwrap()
+            .name
+            .as_str()
+    };
+    let find = |c: [u8; 3]| models.iter().find(|m| m.coords == c).copied();
+    // The study's stated intermediates.
+    for (c, s1, s2) in [
+        ([9, 9, 5], "Toutatis", "Mithra"),
+        ([9, 5, 9], "67P", "Mithra"),
+    ] {
+        match find(c).unwrap().kind {
+            ModelKind::Morph { s1: a, s2: b, w } => {
+                assert_eq!(
+                    (name_at(spec.bases[a].coords), name_at(spec.bases[b].coords)),
+                    (s1, s2)
+                );
+                assert_eq!(w, 0.5);
+            }
+            k => panic!("{c:?} is {k:?}"),
+        }
+    }
+    // Weights along a line: 0.75 nearest the first end.
+    match find([1, 1, 3]).unwrap().kind {
+        ModelKind::Morph { w, .. } => assert_eq!(w, 0.75),
+        k => panic!("{k:?}"),
+    }
+    match find([2, 6, 4]).unwrap().kind {
+        ModelKind::Morph { s1, s2, w } => {
+            assert_eq!(spec.bases[s1].name, "Bennu");
+            assert_eq!(spec.bases[s2].name, "Lutetia");
+            assert_eq!(w, 0.75);
+        }
+        k => panic!("{k:?}"),
+    }
+    // Every coordinate is in the cube and unique.
+    let mut cs: Vec<_> = models.iter().map(|m| m.coords).collect();
+    cs.sort();
+    cs.dedup();
+    assert_eq!(cs.len(), 135);
+    assert!(cs.iter().flatten().all(|&x| (1..=9).contains(&x)));
+}
+
+#[test]
+fn bad_specs_are_rejected_with_the_key() {
+    let text = std::fs::read_to_string(spec_path()).unwrap();
+    let typo = text.replace("stretch_limit", "strech_limit");
+    let e = CubeSpec::parse(&typo, Path::new("typo.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("typo.toml") && e.contains("strech_limit"), "{e}");
+    let off = text.replace("to = [9, 9, 9] },  # Astraea → Mithra", "to = [9, 9, 8] },");
+    let e = CubeSpec::parse(&off, Path::new("off.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("off.toml") && e.contains("not a base coordinate"),
+        "{e}"
+    );
+    let w = text.replace("weights = [0.75, 0.5, 0.25]", "weights = [0.75, 0.6, 0.25]");
+    let e = CubeSpec::parse(&w, Path::new("w.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("falls between coordinates"), "{e}");
+}
+
+/// A cube of three bases and one line, on a few small meshes.
+fn tiny_spec(files: [&str; 3]) -> CubeSpec {
+    let text = format!(
+        r#"
+name = "tiny"
+weights = [0.75, 0.5, 0.25]
+lines = [{{ from = [1, 1, 1], to = [1, 1, 9] }}, {{ from = [1, 1, 1], to = [1, 5, 5] }}]
+[morph]
+refine_faces = 2000
+[contact_sheet]
+tile_px = 32
+[[bases]]
+name = "A"
+coords = [1, 1, 1]
+file = "{}"
+analog = "eros"
+[[bases]]
+name = "B"
+coords = [1, 1, 9]
+file = "{}"
+analog = "67p"
+[[bases]]
+name = "C"
+coords = [1, 5, 5]
+file = "{}"
+analog = "bennu"
+"#,
+        files[0], files[1], files[2]
+    );
+    CubeSpec::parse(&text, Path::new("tiny.toml")).unwrap()
+}
+
+#[test]
+fn missing_or_bad_base_files_are_named_in_the_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let shapes = dir.path().join("shapes");
+    std::fs::create_dir_all(&shapes).unwrap();
+    TriMesh::icosphere(1.0, glam::DVec3::ZERO, 2)
+        .write_obj(&shapes.join("a.obj"))
+        .unwrap();
+    std::fs::write(shapes.join("bad.obj"), "v 0 0 0\nv 1 0 0\nf 1 2 7\n").unwrap();
+    let opts = BuildOptions {
+        shapes_dir: Some(shapes.clone()),
+        out_dir: dir.path().join("out"),
+        force: false,
+    };
+    let e = build_cube(
+        &tiny_spec(["a.obj", "missing.obj", "a.obj"]),
+        &opts,
+        &|_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("missing.obj") && e.contains("not found"), "{e}");
+    let e = build_cube(&tiny_spec(["a.obj", "a.obj", "bad.obj"]), &opts, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("bad.obj"), "{e}");
+    // An open surface is refused too.
+    let mut open = TriMesh::icosphere(1.0, glam::DVec3::ZERO, 2);
+    open.faces.pop();
+    open.write_obj(&shapes.join("open.obj")).unwrap();
+    let e = build_cube(&tiny_spec(["open.obj", "a.obj", "a.obj"]), &opts, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("open.obj") && e.contains("not closed"), "{e}");
+}
+
+#[test]
+fn analog_cube_builds_resumes_and_records_quality() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = tiny_spec(["x.obj", "y.obj", "z.obj"]);
+    let opts = BuildOptions {
+        shapes_dir: None,
+        out_dir: dir.path().to_path_buf(),
+        force: false,
+    };
+    let r = build_cube(&spec, &opts, &|_| {}).unwrap();
+    assert_eq!((r.built, r.reused, r.models.len()), (9, 0, 9));
+    assert!(r.summary.not_closed.is_empty() && r.summary.nonpositive_volume.is_empty());
+    for m in &r.models {
+        assert!(m.analog && m.name.contains("(analog)"), "{}", m.name);
+        assert!(dir.path().join(format!("{}.obj", m.stem)).is_file());
+        assert!((m.measures.elongation_ac - 1.0) > -1e-9);
+    }
+    let eros = r.models.iter().find(|m| m.stem == "1-1-1").unwrap();
+    assert!(
+        eros.measures.elongation_ac > 2.5,
+        "{}",
+        eros.measures.elongation_ac
+    );
+    let p67 = r.models.iter().find(|m| m.stem == "1-1-9").unwrap();
+    assert!(p67.measures.convexity_deficiency > 0.05);
+    let mid = r.models.iter().find(|m| m.stem == "1-1-5").unwrap();
+    let q = &mid.quality;
+    assert!(q.hausdorff_s1.unwrap() > 0.0 && q.hausdorff_s2.unwrap() > 0.0);
+    assert!(dir.path().join("cube.json").is_file());
+    assert!(dir.path().join("contact_sheet.png").is_file());
+    // Resuming keeps everything; touching one model's record rebuilds only it.
+    let r2 = build_cube(&spec, &opts, &|_| {}).unwrap();
+    assert_eq!((r2.built, r2.reused), (0, 9));
+    std::fs::write(dir.path().join("1-1-3.obj"), "truncated").unwrap();
+    let r3 = build_cube(&spec, &opts, &|_| {}).unwrap();
+    assert_eq!((r3.built, r3.reused), (1, 8));
+    // A changed setting invalidates the morphs but not the bases.
+    let mut changed = spec.clone();
+    changed.morph.relax_iterations = 3;
+    let r4 = build_cube(&changed, &opts, &|_| {}).unwrap();
+    assert_eq!((r4.built, r4.reused), (6, 3));
+}
+
+/// Radial projection on real pairs: every vertex reached, w = 0 on S2, volume close to S2's.
+#[test]
+fn real_pairs_project_radially() {
+    let Some(dir) = shapes_dir() else { return };
+    for (a, b, tol) in [
+        ("mithra.obj", "67p.obj", 0.02),
+        ("bennu.obj", "juno.obj", 0.002),
+        ("flora.obj", "astraea.obj", 0.002),
+    ] {
+        let load = |f: &str| {
+            let (m, _) = TriMesh::load_obj(&dir.join(f)).unwrap();
+            normalise(&m, 1.0, true, Path::new(f)).unwrap().0
+        };
+        let s1 = refine(&load(a), 20_000);
+        let t = Target::new(load(b));
+        let (m, stats) = morph(&s1, &t, 0.0, &MorphOptions::default());
+        assert_eq!(stats.radial_misses, 0, "{a}→{b}");
+        let v = m.mass_properties().volume;
+        let v2 = t.mesh.mass_properties().volume;
+        assert!((v / v2 - 1.0).abs() < tol, "{a}→{b}: {v} vs {v2}");
+        assert!(m.edge_report().is_closed());
+    }
+}
+
+/// The whole cube on the real models (only with SHAPECUBE_SHAPES_DIR).
+#[test]
+fn real_cube_builds_closed_and_positive() {
+    let Some(dir) = shapes_dir() else { return };
+    let out = tempfile::tempdir().unwrap();
+    let opts = BuildOptions {
+        shapes_dir: Some(dir),
+        out_dir: out.path().to_path_buf(),
+        force: false,
+    };
+    let r = build_cube(&shipped(), &opts, &|_| {}).unwrap();
+    assert_eq!(r.models.len(), 135);
+    assert!(
+        r.summary.not_closed.is_empty(),
+        "{:?}",
+        r.summary.not_closed
+    );
+    assert!(
+        r.summary.nonpositive_volume.is_empty(),
+        "{:?}",
+        r.summary.nonpositive_volume
+    );
+    assert_eq!(r.summary.radial_misses, 0);
+    let hebe = r.models.iter().find(|m| m.stem == "5-1-9").unwrap();
+    assert_eq!(hebe.name, "Hebe (stand-in for Parthenope)");
+    println!(
+        "real cube: {} models in {:.1} s; volume change {:?}; relaxed faces {}",
+        r.models.len(),
+        r.seconds,
+        r.summary.volume_change_range,
+        r.summary.relaxed_faces
+    );
+}
