@@ -2,8 +2,12 @@
 //! rendering of the same scene (for the Mitsuba 3 validation of `validation/`).
 //!
 //! Both images are single-channel, row-major, `width × height` radiance images (CONVENTIONS §4).
-//! "Lit" means above a threshold `t = lit_threshold × max(reference)` (over the compared region);
-//! the same `t` is applied to both images. The metrics:
+//! Two thresholds, each relative to the reference's peak over the compared region and applied
+//! alike to both images: a pixel is *lit* above `lit_threshold × peak` (default 1 %), and inside
+//! the *silhouette* above `silhouette_threshold × peak` (default 0.1 %). The lit threshold keeps
+//! the relative errors to pixels whose radiance means something (a pixel at 0.1 % of the peak is
+//! a sliver of surface whose relative error is sampling noise); the silhouette threshold is low,
+//! so the masks are the outline of everything lit. The metrics:
 //!
 //! - `flux_ratio = Σ test / Σ reference` over the region;
 //! - `mean_rel_err`, `p99_rel_err`: mean and 99th percentile (nearest rank) of
@@ -12,7 +16,7 @@
 //! - `cob_test`, `cob_ref`: centre of brightness `(Σ I·(i + 0.5), Σ I·(j + 0.5)) / Σ I` in the
 //!   continuous image coordinates of CONVENTIONS §1, over the region, no threshold;
 //!   `cob_diff_px` is the distance between them;
-//! - `iou`: intersection over union of the two lit masks (the silhouettes of the lit body).
+//! - `iou`: intersection over union of the two silhouettes.
 //!
 //! [`Tolerances::check`] holds the metrics against limits and says which ones are missed.
 
@@ -26,14 +30,18 @@ use crate::image_io::Image;
 /// Options of a comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Options {
-    /// A pixel is lit when above `lit_threshold × max(reference)`.
+    /// A pixel is lit (enters the relative errors) above `lit_threshold × max(reference)`.
     pub lit_threshold: f64,
+    /// A pixel is inside the silhouette (enters the IoU) above
+    /// `silhouette_threshold × max(reference)`.
+    pub silhouette_threshold: f64,
 }
 
 impl Default for Options {
     fn default() -> Self {
         Self {
-            lit_threshold: 1e-3,
+            lit_threshold: 1e-2,
+            silhouette_threshold: 1e-3,
         }
     }
 }
@@ -49,6 +57,8 @@ pub struct Metrics {
     pub region_pixels: usize,
     /// Absolute lit threshold used (radiance units).
     pub lit_threshold_abs: f64,
+    /// Absolute silhouette threshold used (radiance units).
+    pub silhouette_threshold_abs: f64,
     /// Σ test / Σ reference.
     pub flux_ratio: f64,
     /// Mean of |test − ref| / ref over pixels lit in both (0 when none are).
@@ -63,8 +73,14 @@ pub struct Metrics {
     pub cob_ref: [f64; 2],
     /// Distance between the two centres of brightness in pixels; `None` when the test is blank.
     pub cob_diff_px: Option<f64>,
-    /// Intersection over union of the two lit masks.
+    /// Intersection over union of the two silhouettes.
     pub iou: f64,
+    /// Pixels in the test image's silhouette.
+    pub silhouette_test: usize,
+    /// Pixels in the reference's silhouette.
+    pub silhouette_ref: usize,
+    /// Pixels in both silhouettes.
+    pub silhouette_both: usize,
     /// Pixels lit in the test image.
     pub lit_test: usize,
     /// Pixels lit in the reference.
@@ -144,11 +160,15 @@ pub fn compare(
             test.width, test.height, reference.width, reference.height
         )));
     }
-    if !(opts.lit_threshold.is_finite() && opts.lit_threshold > 0.0 && opts.lit_threshold < 1.0) {
-        return Err(AnalysisError::Invalid(format!(
-            "lit threshold must be in (0, 1), got {}",
-            opts.lit_threshold
-        )));
+    for (name, v) in [
+        ("lit", opts.lit_threshold),
+        ("silhouette", opts.silhouette_threshold),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v < 1.0) {
+            return Err(AnalysisError::Invalid(format!(
+                "{name} threshold must be in (0, 1), got {v}"
+            )));
+        }
     }
     let n = reference.data.len();
     if let Some(m) = mask
@@ -169,6 +189,8 @@ pub fn compare(
         return Err(blank_reference());
     }
     let t = opts.lit_threshold * peak;
+    let ts = opts.silhouette_threshold * peak;
+    let (mut sil_t, mut sil_r, mut sil_both) = (0usize, 0usize, 0usize);
 
     let (mut sum_t, mut sum_r) = (0.0f64, 0.0f64);
     let (mut lit_t, mut lit_r, mut lit_both, mut lit_either) = (0usize, 0usize, 0usize, 0usize);
@@ -180,6 +202,10 @@ pub fn compare(
         let (a, b) = (f64::from(test.data[k]), f64::from(reference.data[k]));
         sum_t += a;
         sum_r += b;
+        let (sa, sb) = (a > ts, b > ts);
+        sil_t += usize::from(sa);
+        sil_r += usize::from(sb);
+        sil_both += usize::from(sa && sb);
         let (la, lb) = (a > t, b > t);
         lit_t += usize::from(la);
         lit_r += usize::from(lb);
@@ -207,17 +233,18 @@ pub fn compare(
     let cob_ref = cob(reference, &inside).ok_or_else(blank_reference)?;
     let cob_test = cob(test, &inside);
     let cob_diff_px = cob_test.map(|c| (c[0] - cob_ref[0]).hypot(c[1] - cob_ref[1]));
-    let union = lit_t + lit_r - lit_both;
+    let union = sil_t + sil_r - sil_both;
     let iou = if union == 0 {
         0.0
     } else {
-        lit_both as f64 / union as f64
+        sil_both as f64 / union as f64
     };
     Ok(Metrics {
         width: reference.width,
         height: reference.height,
         region_pixels: region,
         lit_threshold_abs: t,
+        silhouette_threshold_abs: ts,
         flux_ratio: sum_t / sum_r,
         mean_rel_err,
         p99_rel_err,
@@ -226,6 +253,9 @@ pub fn compare(
         cob_ref,
         cob_diff_px,
         iou,
+        silhouette_test: sil_t,
+        silhouette_ref: sil_r,
+        silhouette_both: sil_both,
         lit_test: lit_t,
         lit_ref: lit_r,
         lit_both,
@@ -250,6 +280,8 @@ pub struct Tolerances {
     pub iou: Option<f64>,
     /// Lit threshold relative to the reference peak (an option, not a limit).
     pub lit_threshold: Option<f64>,
+    /// Silhouette threshold relative to the reference peak (an option, not a limit).
+    pub silhouette_threshold: Option<f64>,
     /// Why these limits (free text, kept with the numbers).
     pub why: Option<String>,
 }
@@ -328,6 +360,7 @@ impl Tolerances {
             cob_px: other.cob_px.or(self.cob_px),
             iou: other.iou.or(self.iou),
             lit_threshold: other.lit_threshold.or(self.lit_threshold),
+            silhouette_threshold: other.silhouette_threshold.or(self.silhouette_threshold),
             why: other.why.clone().or_else(|| self.why.clone()),
         }
     }
@@ -367,6 +400,7 @@ impl TolerancesFile {
                 ("cob_px", t.cob_px),
                 ("iou", t.iou),
                 ("lit_threshold", t.lit_threshold),
+                ("silhouette_threshold", t.silhouette_threshold),
             ] {
                 if let Some(v) = v
                     && !(v.is_finite() && v >= 0.0)
@@ -490,10 +524,29 @@ mod tests {
         a[3..9].fill(1.0);
         let m = run(&a, &b, 10, 1);
         assert_eq!((m.lit_test, m.lit_ref, m.lit_both), (6, 6, 3));
+        assert_eq!(
+            (m.silhouette_test, m.silhouette_ref, m.silhouette_both),
+            (6, 6, 3)
+        );
         assert!((m.iou - 3.0 / 9.0).abs() < 1e-12);
         assert_eq!(m.mean_rel_err, 0.0);
         // Pixels lit in either: 9; squared differences: 6 of 1.0; mean reference 6/9.
         assert!((m.rel_rmse - (6.0f64 / 9.0).sqrt() / (6.0 / 9.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn thresholds_select_lit_pixels_and_silhouettes() {
+        // Peak 1.0; a pixel at 0.005 is in the silhouette (> 0.001) but not lit (< 0.01).
+        let b = vec![1.0f32, 0.005, 0.0, 0.0];
+        let a = vec![1.0f32, 0.0, 0.005, 0.0];
+        let m = run(&a, &b, 4, 1);
+        assert_eq!((m.lit_test, m.lit_ref, m.lit_both), (1, 1, 1));
+        assert_eq!(m.mean_rel_err, 0.0);
+        assert_eq!(
+            (m.silhouette_test, m.silhouette_ref, m.silhouette_both),
+            (2, 2, 1)
+        );
+        assert!((m.iou - 1.0 / 3.0).abs() < 1e-12);
     }
 
     #[test]
@@ -534,7 +587,10 @@ mod tests {
         let ones = img(2, 2, &[1.0; 4]);
         assert!(err(compare(&nan, &ones, None, &opts)).contains("col 1, row 0"));
         assert!(err(compare(&ones, &ones, Some(&[true; 3]), &opts)).contains("mask"));
-        let bad = Options { lit_threshold: 1.5 };
+        let bad = Options {
+            lit_threshold: 1.5,
+            ..Options::default()
+        };
         assert!(err(compare(&ones, &ones, None, &bad)).contains("threshold"));
         let broken = Image {
             width: 3,

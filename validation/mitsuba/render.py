@@ -126,10 +126,30 @@ def ellipsoid_mesh(mi, radii: np.ndarray, center: np.ndarray, bsdf, n_phi: int =
     return mesh
 
 
-def scene_dict(mi, sc: Scene, sampler: str = "multijitter") -> dict:
-    """The Mitsuba scene description of a shapecube scene."""
+def world_scale(sc: Scene) -> float:
+    """Factor applied to every length on the Mitsuba side (radiance does not depend on it).
+
+    Mitsuba offsets secondary-ray origins by `(1 + max|p|) · 8.9e-5` scene units. In km, for a
+    body a few hundred metres across, the constant `1` dominates and the offset is ~4e-4 of the
+    body's size: shadow rays start so far above the surface that they miss the neighbouring
+    facets of concave edges at grazing Sun, and Mitsuba under-shadows. Scaling the scene so the
+    body spans ~1000 units makes the offset relative (8.9e-5 of the coordinates), its floor.
+    """
+    b = sc.body
+    if b.kind == "mesh":
+        from scene import read_obj
+
+        v, _ = read_obj(b.mesh_path)
+        extent = float(np.abs(v).max())
+    else:
+        extent = float(np.abs(b.center).max() + b.radii.max())
+    return 1e3 / extent
+
+
+def scene_dict(mi, sc: Scene, sampler: str = "multijitter", scale: float = 1.0) -> dict:
+    """The Mitsuba scene description of a shapecube scene, all lengths multiplied by `scale`."""
     cam = sc.camera
-    dist = float(np.linalg.norm(cam.look_at - cam.position))
+    dist = float(np.linalg.norm(cam.look_at - cam.position)) * scale
     bsdf = bsdf_dict(mi, sc.body.brdf)
     d: dict = {
         "type": "scene",
@@ -144,7 +164,7 @@ def scene_dict(mi, sc: Scene, sampler: str = "multijitter") -> dict:
             "near_clip": dist * 1e-4,
             "far_clip": dist * 1e4,
             "to_world": mi.ScalarTransform4f().look_at(
-                origin=cam.position.tolist(), target=cam.look_at.tolist(), up=cam.up.tolist()
+                origin=(cam.position * scale).tolist(), target=(cam.look_at * scale).tolist(), up=cam.up.tolist()
             ),
             "film": {
                 "type": "hdrfilm",
@@ -169,14 +189,20 @@ def scene_dict(mi, sc: Scene, sampler: str = "multijitter") -> dict:
         d["body"] = {
             "type": "obj",
             "filename": str(b.mesh_path),
+            "to_world": mi.ScalarTransform4f().scale(scale),
             # Our default shades a mesh with its face normals; Mitsuba would smooth it.
             "face_normals": not b.smooth_normals,
             "bsdf": bsdf,
         }
     elif b.kind == "sphere":
-        d["body"] = {"type": "sphere", "radius": float(b.radii[0]), "center": b.center.tolist(), "bsdf": bsdf}
+        d["body"] = {
+            "type": "sphere",
+            "radius": float(b.radii[0]) * scale,
+            "center": (b.center * scale).tolist(),
+            "bsdf": bsdf,
+        }
     else:
-        d["body"] = ellipsoid_mesh(mi, b.radii, b.center, mi.load_dict(bsdf))
+        d["body"] = ellipsoid_mesh(mi, b.radii * scale, b.center * scale, mi.load_dict(bsdf))
     return d
 
 
@@ -195,11 +221,13 @@ def write_outputs(out: Path, sc: Scene, img: np.ndarray, meta: dict) -> None:
 
 
 def render_one(
-    mi, dr, sc: Scene, spp: int, seed: int, variant: str, sampler: str
+    mi, dr, sc: Scene, spp: int, seed: int, variant: str, sampler: str, scale: float | None
 ) -> tuple[np.ndarray, dict]:
     """Render one scene; returns the Y image (H×W float64) and the metadata."""
     t0 = time.perf_counter()
-    scene = mi.load_dict(scene_dict(mi, sc, sampler))
+    if scale is None:
+        scale = world_scale(sc)
+    scene = mi.load_dict(scene_dict(mi, sc, sampler, scale))
     t_load = time.perf_counter() - t0
     w, h = sc.camera.width, sc.camera.height
     per_pass = spp if variant.startswith("scalar") else max(1, min(spp, PASS_SAMPLES // (w * h)))
@@ -236,6 +264,7 @@ def render_one(
         "max_depth": sc.max_bounces + 1,
         "spp": spp,
         "sampler": sampler,
+        "world_scale": scale,
         "passes": k,
         "seed": seed,
         "threads": dr.thread_count(),
@@ -258,6 +287,11 @@ def main(argv: list[str] | None = None) -> int:
         default="multijitter",
         choices=["multijitter", "independent", "stratified", "ldsampler", "orthogonal"],
         help="Mitsuba sampler (default multijitter: stratified, any sample count)",
+    )
+    p.add_argument(
+        "--world-scale",
+        type=float,
+        help="multiply every length by this on the Mitsuba side (default: body spans ~1000 units)",
     )
     p.add_argument("--quiet", action="store_true")
     a = p.parse_args(argv)
@@ -287,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
         spp = a.spp or sc.spp
         seed = sc.seed if a.seed is None else a.seed
         try:
-            img, meta = render_one(mi, dr, sc, spp, seed, variant, a.sampler)
+            img, meta = render_one(mi, dr, sc, spp, seed, variant, a.sampler, a.world_scale)
         except (SceneError, RuntimeError, ValueError) as e:
             print(f"render.py: error: {sc.path}: {e}", file=sys.stderr)
             return 2

@@ -24,9 +24,14 @@ struct Cli {
     /// Compare only where this image (same size, PNG or EXR) is non-zero.
     #[arg(long, value_name = "IMAGE")]
     mask: Option<PathBuf>,
-    /// Lit threshold, relative to the reference's peak [default: the kind's, else 1e-3].
+    /// Lit threshold (pixels entering the relative errors), relative to the reference's peak
+    /// [default: the kind's, else 0.01].
     #[arg(long)]
     lit_threshold: Option<f64>,
+    /// Silhouette threshold (pixels entering the IoU), relative to the reference's peak
+    /// [default: the kind's, else 0.001].
+    #[arg(long)]
+    silhouette_threshold: Option<f64>,
     /// Tolerances file (TOML, `[kinds.NAME]` tables); needs --kind.
     #[arg(long, value_name = "FILE", requires = "kind")]
     tolerances: Option<PathBuf>,
@@ -76,6 +81,7 @@ fn load_tolerances(cli: &Cli) -> anyhow::Result<Tolerances> {
         cob_px: cli.max_cob_px,
         iou: cli.min_iou,
         lit_threshold: cli.lit_threshold,
+        silhouette_threshold: cli.silhouette_threshold,
         why: None,
     };
     for (name, v) in [
@@ -86,6 +92,7 @@ fn load_tolerances(cli: &Cli) -> anyhow::Result<Tolerances> {
         ("--max-cob-px", flags.cob_px),
         ("--min-iou", flags.iou),
         ("--lit-threshold", flags.lit_threshold),
+        ("--silhouette-threshold", flags.silhouette_threshold),
     ] {
         if let Some(v) = v
             && !(v.is_finite() && v >= 0.0)
@@ -122,10 +129,12 @@ fn run(cli: &Cli) -> anyhow::Result<bool> {
         }
         None => None,
     };
+    let defaults = Options::default();
     let opts = Options {
-        lit_threshold: tol
-            .lit_threshold
-            .unwrap_or(Options::default().lit_threshold),
+        lit_threshold: tol.lit_threshold.unwrap_or(defaults.lit_threshold),
+        silhouette_threshold: tol
+            .silhouette_threshold
+            .unwrap_or(defaults.silhouette_threshold),
     };
     let metrics = compare(&test, &reference, mask.as_deref(), &opts).with_context(|| {
         format!(
@@ -142,7 +151,7 @@ fn run(cli: &Cli) -> anyhow::Result<bool> {
             "reference": cli.reference,
             "mask": cli.mask,
             "kind": cli.kind,
-            "lit_threshold": opts.lit_threshold,
+            "options": opts,
             "metrics": metrics,
             "tolerances": tol,
             "checks": checks,
@@ -153,7 +162,7 @@ fn run(cli: &Cli) -> anyhow::Result<bool> {
         println!("test       {}", cli.test.display());
         println!("reference  {}", cli.reference.display());
         println!(
-            "pixels     {}×{}, lit: test {}, reference {}, both {} (threshold {:.3e} = {} × peak)",
+            "pixels     {}×{}, lit: test {}, reference {}, both {} (above {:.3e} = {} × peak)",
             metrics.width,
             metrics.height,
             metrics.lit_test,
@@ -161,6 +170,14 @@ fn run(cli: &Cli) -> anyhow::Result<bool> {
             metrics.lit_both,
             metrics.lit_threshold_abs,
             opts.lit_threshold
+        );
+        println!(
+            "silhouette test {}, reference {}, both {} (above {:.3e} = {} × peak)",
+            metrics.silhouette_test,
+            metrics.silhouette_ref,
+            metrics.silhouette_both,
+            metrics.silhouette_threshold_abs,
+            opts.silhouette_threshold
         );
         println!("flux ratio {:.6}", metrics.flux_ratio);
         println!("mean rel   {:.6}", metrics.mean_rel_err);
