@@ -128,6 +128,11 @@ fn cube(args: CubeArgs) -> anyhow::Result<()> {
         100.0 * s.volume_change_range[1]
     );
     println!(
+        "projection volume error (w = 0 vs S2): {:+.3} % .. {:+.3} %",
+        100.0 * s.projection_volume_error_range[0],
+        100.0 * s.projection_volume_error_range[1]
+    );
+    println!(
         "Hausdorff to S1: {:.4} .. {:.4}, to S2: {:.4} .. {:.4} (units of the size)",
         s.hausdorff_s1_range[0],
         s.hausdorff_s1_range[1],

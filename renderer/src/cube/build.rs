@@ -85,9 +85,13 @@ pub struct Quality {
     pub volume_common_frame: Option<f64>,
     /// Morphs: `w·V(S1) + (1 − w)·V(S2)` in the common frame.
     pub volume_interpolated: Option<f64>,
-    /// Morphs: `volume_common_frame / volume_interpolated − 1` (a sanity figure: the morph is
-    /// not volume-linear in general).
+    /// Morphs: `volume_common_frame / volume_interpolated − 1`. Not an error: interpolating
+    /// radii linearly gives less volume than interpolating volumes (`r³` is convex), so this
+    /// is negative, the more so the more the parents differ.
     pub volume_change: Option<f64>,
+    /// Morphs: `V(projection of S1 onto S2) / V(S2) − 1`, the accuracy of the projection
+    /// (overhangs of S2 bridged by the radial projection make it negative).
+    pub projection_volume_error: Option<f64>,
     /// Morphs: symmetric vertex-sampled Hausdorff distance to S1 (common frame, in units of the
     /// normalisation radius).
     pub hausdorff_s1: Option<f64>,
@@ -163,6 +167,8 @@ pub struct Summary {
     pub nonpositive_volume: Vec<String>,
     /// Smallest and largest `volume_change` over the morphs.
     pub volume_change_range: [f64; 2],
+    /// Smallest and largest `projection_volume_error` over the morphs.
+    pub projection_volume_error_range: [f64; 2],
     /// Smallest and largest Hausdorff distance to S1 over the morphs.
     pub hausdorff_s1_range: [f64; 2],
     /// Smallest and largest Hausdorff distance to S2 over the morphs.
@@ -391,6 +397,7 @@ fn build_model(
                 volume_common_frame: None,
                 volume_interpolated: None,
                 volume_change: None,
+                projection_volume_error: None,
                 hausdorff_s1: None,
                 hausdorff_s2: None,
                 morph: None,
@@ -435,6 +442,7 @@ fn build_model(
                 volume_common_frame: Some(v_raw),
                 volume_interpolated: Some(v_interp),
                 volume_change: Some(v_raw / v_interp - 1.0),
+                projection_volume_error: Some(stats.projected_volume / v2 - 1.0),
                 hausdorff_s1: Some(h1),
                 hausdorff_s2: Some(h2),
                 morph: Some(stats),
@@ -524,6 +532,11 @@ pub fn summarise(records: &[ModelRecord], analog: bool) -> Summary {
             .map(|r| r.stem.clone())
             .collect(),
         volume_change_range: range(morphs.iter().filter_map(|r| r.quality.volume_change)),
+        projection_volume_error_range: range(
+            morphs
+                .iter()
+                .filter_map(|r| r.quality.projection_volume_error),
+        ),
         hausdorff_s1_range: range(morphs.iter().filter_map(|r| r.quality.hausdorff_s1)),
         hausdorff_s2_range: range(morphs.iter().filter_map(|r| r.quality.hausdorff_s2)),
         relaxed_faces: stats.iter().map(|s| s.relaxed_faces).sum(),

@@ -42,8 +42,10 @@ pub struct MorphOptions {
     /// The projection onto S2.
     #[serde(default)]
     pub projection: Projection,
-    /// A face is "stretched" when its longest edge after projection exceeds `stretch_limit`
-    /// times the median over all faces of (longest edge after / before). 0 disables relaxation.
+    /// A face is "stretched" (torn by the projection) when its stretch, longest edge after
+    /// projection over longest edge on S1, exceeds `stretch_limit` times the median stretch of
+    /// the faces sharing a vertex with it: a jump of the projection, not the smooth stretching
+    /// of mapping one shape onto another. 0 disables relaxation.
     #[serde(default = "default_stretch_limit")]
     pub stretch_limit: f64,
     /// Laplacian smoothing steps of the displacement field on the stretched region.
@@ -126,9 +128,18 @@ impl Target {
         let far = 1.5 * self.radius + 1e-3 * self.radius.max(1e-9);
         let o = u * far;
         let d = -u;
-        let hit = self
-            .bvh
-            .closest_hit(to_f32(o), Vec3A::from(to_f32(d)), 0.0, far as f32)?;
+        // A ray through an edge or vertex of S2 can slip between faces in f32: retry from
+        // origins moved sideways by 1e-6 of the size (the f64 refinement below still uses the
+        // exact radial ray, against the plane of the face found).
+        let side = u.any_orthonormal_vector();
+        let side2 = u.cross(side);
+        let hit = [DVec3::ZERO, side, side2, -side, -side2]
+            .iter()
+            .find_map(|&s| {
+                let o2 = o + s * (1e-6 * self.radius);
+                self.bvh
+                    .closest_hit(to_f32(o2), Vec3A::from(to_f32(d)), 0.0, far as f32)
+            })?;
         let [a, b, c] = self.mesh.triangle(hit.face as usize);
         let n = (b - a).cross(c - a);
         let denom = n.dot(d);
@@ -154,6 +165,9 @@ pub struct MorphStats {
     pub stretched_after: usize,
     /// Faces of the morph whose normal points against the same face's normal on S1.
     pub flipped_faces: usize,
+    /// Volume enclosed by S1's topology on the projections (the morph at `w = 0`, after
+    /// relaxation); compare with S2's volume.
+    pub projected_volume: f64,
 }
 
 /// Projects every vertex of `s1` onto `target`; returns the projections and the number of
@@ -228,14 +242,41 @@ fn stretched_faces(s1: &TriMesh, projected: &[DVec3], limit: f64) -> Vec<usize> 
         .iter()
         .map(|f| longest_edge(projected, f) / longest_edge(&s1.vertices, f).max(1e-300))
         .collect();
-    let mut sorted = ratios.clone();
-    let mid = sorted.len() / 2;
-    let median = *sorted.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-    ratios
-        .iter()
-        .enumerate()
-        .filter(|(_, r)| **r > limit * median)
-        .map(|(i, _)| i)
+    // Faces around each vertex (compressed rows).
+    let n = s1.vertices.len();
+    let mut offsets = vec![0usize; n + 1];
+    for f in &s1.faces {
+        for &k in f {
+            offsets[k as usize + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
+    }
+    let mut fill = offsets.clone();
+    let mut around = vec![0u32; offsets[n]];
+    for (fi, f) in s1.faces.iter().enumerate() {
+        for &k in f {
+            around[fill[k as usize]] = fi as u32;
+            fill[k as usize] += 1;
+        }
+    }
+    let mut local: Vec<f64> = Vec::with_capacity(32);
+    let mut ids: Vec<u32> = Vec::with_capacity(32);
+    (0..s1.faces.len())
+        .filter(|&fi| {
+            ids.clear();
+            for &k in &s1.faces[fi] {
+                ids.extend_from_slice(&around[offsets[k as usize]..offsets[k as usize + 1]]);
+            }
+            ids.sort_unstable();
+            ids.dedup();
+            local.clear();
+            local.extend(ids.iter().map(|&g| ratios[g as usize]));
+            let mid = local.len() / 2;
+            let median = *local.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+            ratios[fi] > limit * median
+        })
         .collect()
 }
 
@@ -306,6 +347,12 @@ pub fn morph(s1: &TriMesh, target: &Target, w: f64, opts: &MorphOptions) -> (Tri
     let (mut projected, radial_misses) = project(s1, target, opts.projection);
     let (relaxed_faces, relaxed_vertices, stretched_after) =
         relax_stretched(s1, &mut projected, opts);
+    let projected_volume = TriMesh {
+        vertices: projected.clone(),
+        faces: s1.faces.clone(),
+    }
+    .mass_properties()
+    .volume;
     let vertices: Vec<DVec3> = s1
         .vertices
         .iter()
@@ -327,6 +374,7 @@ pub fn morph(s1: &TriMesh, target: &Target, w: f64, opts: &MorphOptions) -> (Tri
             relaxed_vertices,
             stretched_after,
             flipped_faces,
+            projected_volume,
         },
     )
 }
