@@ -5,8 +5,20 @@
 //! Positions follow `CONVENTIONS.md` §1 (pixel centres at `i + 0.5`); results follow §6.
 
 pub mod compare;
+pub mod ellipse;
 pub mod error;
+pub mod fft;
 pub mod image_io;
+pub mod lighting;
+pub mod methods;
+pub mod ncc;
+pub mod overlay;
+pub mod result;
+pub mod segment;
+pub mod sidecar;
+pub mod sphere;
 
 pub use error::{AnalysisError, Result};
 pub use image_io::{Image, read_image};
+pub use lighting::Lighting;
+pub use methods::{Context, Estimate, Method};

@@ -1,0 +1,388 @@
+//! CLS, correlation with Lambertian spheres (the method of ESA's Hera mission).
+//!
+//! 1. Radius guess from the lit pixel count: `R₀ = sqrt(n_px / (δ π))`, `δ = (1 + cos α) / 2`.
+//! 2. Coarse search: on a box-downsampled crop of the body (radius ≈ 32 px there), NCC
+//!    (equation 4, by FFT and summed-area tables) with closed-form Lambertian sphere templates
+//!    of radii `R₀ · e^{0.05 k}`, `k = −7..=7` (0.70 R₀ … 1.42 R₀), under the known lighting.
+//!    The best (placement, radius) is refined by a quadric fit over placements and a parabola
+//!    over log-radius.
+//! 3. Fine search at full resolution: templates re-rendered with the sphere centre at the
+//!    current sub-pixel estimate, NCC evaluated directly over a small window of placements,
+//!    quadric peak refinement; radius refined by parabolas over ±2 % and then ±0.5 %.
+//!
+//! In [`Mode::Binary`] both the image (Otsu threshold) and the templates (the same fraction of
+//! their peak) are binarised before correlating.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use rayon::prelude::*;
+
+use super::{Context, Estimate, Method};
+use crate::error::{AnalysisError, Result};
+use crate::image_io::Image;
+use crate::lighting::Lighting;
+use crate::ncc::{
+    PreparedImage, PreparedTemplate, ZeroMean, ncc_at, ncc_maps, parabola_vertex, refine_peak,
+};
+use crate::segment::{BBox, detect, otsu_threshold};
+use crate::sphere::lambert_sphere;
+
+/// Grey-level or binarised correlation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Mode {
+    Grey,
+    Binary,
+}
+
+/// Radius of the body at the coarse scale, in coarse pixels.
+const COARSE_RADIUS: f64 = 32.0;
+/// Log-radius step of the coarse template family, and its half-width in steps.
+const LOG_STEP: f64 = 0.05;
+const HALF_STEPS: i32 = 7;
+/// Sub-samples per pixel side at the limb when rendering templates.
+const SUPERSAMPLE: usize = 4;
+/// Template spectra kept between calls (cleared when full).
+const CACHE_CAPACITY: usize = 512;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+struct TemplateKey {
+    mode: Mode,
+    radius_e4: i64,
+    phase_e4: i64,
+    azimuth_e4: i64,
+    level_e4: i64,
+    size: usize,
+    fft: (usize, usize),
+}
+
+/// Correlation with Lambertian spheres.
+pub struct Cls {
+    mode: Mode,
+    cache: Mutex<HashMap<TemplateKey, Arc<PreparedTemplate>>>,
+}
+
+impl Cls {
+    pub fn new(mode: Mode) -> Self {
+        Self {
+            mode,
+            cache: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn coarse_template(
+        &self,
+        key: TemplateKey,
+        radius: f64,
+        lighting: &Lighting,
+        level: f64,
+    ) -> Arc<PreparedTemplate> {
+        if let Some(t) = self
+            .cache
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&key)
+        {
+            return t.clone();
+        }
+        let half = key.size as f64 / 2.0;
+        let mut t = lambert_sphere(
+            key.size,
+            key.size,
+            half,
+            half,
+            radius,
+            lighting,
+            SUPERSAMPLE,
+        );
+        if self.mode == Mode::Binary {
+            binarise_template(&mut t, level);
+        }
+        let prepared = Arc::new(PreparedTemplate::new(&t, key.fft));
+        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+        if cache.len() >= CACHE_CAPACITY {
+            cache.clear();
+        }
+        cache.insert(key, prepared.clone());
+        prepared
+    }
+}
+
+impl Method for Cls {
+    fn name(&self) -> &'static str {
+        match self.mode {
+            Mode::Grey => "cls",
+            Mode::Binary => "cls-bin",
+        }
+    }
+
+    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate> {
+        let lighting = ctx.lighting.ok_or(AnalysisError::MissingLighting)?;
+        let det = detect(image)?;
+        let delta = lighting.lit_fraction();
+        if delta < 1e-3 {
+            return Err(AnalysisError::NoLimb(format!(
+                "at phase {}° almost none of a sphere's disc is lit",
+                lighting.phase_deg
+            )));
+        }
+        let r0 = (det.lit_pixels as f64 / (delta * std::f64::consts::PI)).sqrt();
+        if r0 < 2.0 {
+            return Err(AnalysisError::FitFailed(format!(
+                "body too small ({r0:.1} px)"
+            )));
+        }
+
+        // The image the templates are compared with: background removed, or binarised.
+        let bg = det.stats.background;
+        let peak = det.stats.max - bg;
+        let margin = 2;
+        let region = BBox {
+            x0: det.bbox.x0.saturating_sub(margin),
+            y0: det.bbox.y0.saturating_sub(margin),
+            x1: (det.bbox.x1 + margin).min(image.width),
+            y1: (det.bbox.y1 + margin).min(image.height),
+        };
+        let otsu = otsu_threshold(image, region);
+        let level = ((otsu - bg) / peak) as f64;
+        let work = Image {
+            width: image.width,
+            height: image.height,
+            data: match self.mode {
+                Mode::Grey => image.data.iter().map(|&x| x - bg).collect(),
+                Mode::Binary => image
+                    .data
+                    .iter()
+                    .map(|&x| (x > otsu) as u8 as f32)
+                    .collect(),
+            },
+        };
+
+        // Coarse search over placements and radii.
+        let s = ((r0 / COARSE_RADIUS).round() as usize).max(1);
+        let sf = s as f64;
+        let r_max = r0 * (LOG_STEP * HALF_STEPS as f64).exp();
+        let half_c = (r_max / sf + 2.0).ceil() as isize;
+        let size_c = 2 * half_c as usize;
+        let cx0 = det.bbox.x0 as isize / s as isize - half_c - 1;
+        let cy0 = det.bbox.y0 as isize / s as isize - half_c - 1;
+        let cx1 = det.bbox.x1.div_ceil(s) as isize + half_c + 1;
+        let cy1 = det.bbox.y1.div_ceil(s) as isize + half_c + 1;
+        let coarse = downsample(
+            &work,
+            s,
+            cx0,
+            cy0,
+            (cx1 - cx0) as usize,
+            (cy1 - cy0) as usize,
+        );
+        let prepared = PreparedImage::new(&coarse);
+        let quant = |x: f64| (x * 1e4).round() as i64;
+        let radii: Vec<f64> = (-HALF_STEPS..=HALF_STEPS)
+            .map(|k| r0 * (LOG_STEP * k as f64).exp())
+            .collect();
+        let templates: Vec<Arc<PreparedTemplate>> = radii
+            .iter()
+            .map(|&r| {
+                let key = TemplateKey {
+                    mode: self.mode,
+                    radius_e4: quant(r / sf),
+                    phase_e4: quant(lighting.phase_deg),
+                    azimuth_e4: quant(lighting.azimuth_deg),
+                    level_e4: if self.mode == Mode::Binary {
+                        quant(level)
+                    } else {
+                        0
+                    },
+                    size: size_c,
+                    fft: prepared.fft_size(),
+                };
+                self.coarse_template(key, r / sf, &lighting, level)
+            })
+            .collect();
+        let refs: Vec<&PreparedTemplate> = templates.iter().map(|t| &**t).collect();
+        let maps = ncc_maps(&prepared, &refs);
+        let peaks: Vec<(usize, usize, f64)> = maps.iter().map(|m| m.argmax()).collect();
+        let k_best = (0..peaks.len())
+            .max_by(|&a, &b| peaks[a].2.total_cmp(&peaks[b].2))
+            .expect("non-empty family");
+        if !(peaks[k_best].2 > 0.0) {
+            return Err(AnalysisError::FitFailed(
+                "no template correlates with the image".into(),
+            ));
+        }
+        let dk = if k_best > 0 && k_best + 1 < peaks.len() {
+            parabola_vertex(peaks[k_best - 1].2, peaks[k_best].2, peaks[k_best + 1].2)
+        } else {
+            0.0
+        };
+        let mut radius = radii[k_best] * (LOG_STEP * dk).exp();
+        let (px, py, _) = peaks[k_best];
+        let (dx, dy, _) = refine_peak(&maps[k_best].neighbourhood(px, py));
+        let mut u = sf * ((cx0 + px as isize + half_c) as f64 + dx);
+        let mut v = sf * ((cy0 + py as isize + half_c) as f64 + dy);
+
+        // Fine search at full resolution.
+        let fine = Fine {
+            work: &work,
+            lighting: &lighting,
+            binary: (self.mode == Mode::Binary).then_some(level),
+        };
+        let (fu, fv, _) = fine.centre(radius, u, v, 2);
+        (u, v) = (fu, fv);
+        for h in [0.02, 0.005] {
+            radius = fine.radius(radius, u, v, h);
+            let (fu, fv, _) = fine.centre(radius, u, v, 1);
+            (u, v) = (fu, fv);
+        }
+        if !(u.is_finite() && v.is_finite() && radius.is_finite()) {
+            return Err(AnalysisError::FitFailed(
+                "the correlation peak is not finite".into(),
+            ));
+        }
+        Ok(Estimate {
+            u,
+            v,
+            radius_px: Some(radius),
+        })
+    }
+}
+
+/// Sets template pixels to 1 above `level` times the template's peak, else 0.
+fn binarise_template(t: &mut Image, level: f64) {
+    let (_, max) = t.min_max();
+    let cut = (level * max as f64) as f32;
+    for x in &mut t.data {
+        *x = (*x > cut) as u8 as f32;
+    }
+}
+
+/// The `width × height` image of `s × s` block means whose block `(0, 0)` starts at full-resolution
+/// pixel `(s·x0, s·y0)`; pixels outside `image` read as 0.
+fn downsample(image: &Image, s: usize, x0: isize, y0: isize, width: usize, height: usize) -> Image {
+    let mut out = Image::zeros(width, height);
+    let norm = 1.0 / (s * s) as f32;
+    for j in 0..height {
+        for b in 0..s {
+            let y = (y0 + j as isize) * s as isize + b as isize;
+            if y < 0 || y as usize >= image.height {
+                continue;
+            }
+            let row = image.row(y as usize);
+            for i in 0..width {
+                let xs = (x0 + i as isize) * s as isize;
+                let mut acc = 0.0;
+                for a in 0..s as isize {
+                    let x = xs + a;
+                    if x >= 0 && (x as usize) < image.width {
+                        acc += row[x as usize];
+                    }
+                }
+                out.data[j * width + i] += acc * norm;
+            }
+        }
+    }
+    out
+}
+
+/// The full-resolution stage: direct NCC over small windows of placements, with templates
+/// rendered at the current sub-pixel centre.
+struct Fine<'a> {
+    work: &'a Image,
+    lighting: &'a Lighting,
+    /// Binarisation level (fraction of the template's peak) in binary mode.
+    binary: Option<f64>,
+}
+
+impl Fine<'_> {
+    /// The zero-mean template of `radius` with its sphere centre at `(half + fu, half + fv)`.
+    fn template(&self, radius: f64, fu: f64, fv: f64) -> (ZeroMean, isize) {
+        let half = (radius + 3.0).ceil() as isize;
+        let size = 2 * half as usize + 1;
+        let mut t = lambert_sphere(
+            size,
+            size,
+            half as f64 + fu,
+            half as f64 + fv,
+            radius,
+            self.lighting,
+            SUPERSAMPLE,
+        );
+        if let Some(level) = self.binary {
+            binarise_template(&mut t, level);
+        }
+        (ZeroMean::new(&t), half)
+    }
+
+    /// The NCC-best centre near `(u, v)` for `radius`: a `(2k+1)²` window of placements
+    /// (moved while its best lies on its edge), refined by a quadric; and the peak score.
+    fn centre(&self, radius: f64, u: f64, v: f64, k: isize) -> (f64, f64, f64) {
+        let (iu, iv) = (u.floor(), v.floor());
+        let (t, half) = self.template(radius, u - iu, v - iv);
+        let (bx, by) = (iu as isize - half, iv as isize - half);
+        let mut cache: HashMap<(isize, isize), f64> = HashMap::new();
+        let score = |offsets: &[(isize, isize)], cache: &mut HashMap<(isize, isize), f64>| {
+            let todo: Vec<(isize, isize)> = offsets
+                .iter()
+                .copied()
+                .filter(|o| !cache.contains_key(o))
+                .collect();
+            let values: Vec<f64> = todo
+                .par_iter()
+                .map(|&(dx, dy)| ncc_at(self.work, &t, bx + dx, by + dy, 0.0))
+                .collect();
+            cache.extend(todo.into_iter().zip(values));
+        };
+        let (mut cx, mut cy) = (0isize, 0isize);
+        for _ in 0..8 {
+            let window: Vec<(isize, isize)> = (-k..=k)
+                .flat_map(|dy| (-k..=k).map(move |dx| (cx + dx, cy + dy)))
+                .collect();
+            score(&window, &mut cache);
+            let best = window
+                .iter()
+                .copied()
+                .max_by(|a, b| cache[a].total_cmp(&cache[b]))
+                .expect("non-empty window");
+            let on_edge = (best.0 - cx).abs() == k || (best.1 - cy).abs() == k;
+            (cx, cy) = best;
+            if !on_edge {
+                break;
+            }
+        }
+        let ring: Vec<(isize, isize)> = (-1..=1)
+            .flat_map(|dy| (-1..=1).map(move |dx| (cx + dx, cy + dy)))
+            .collect();
+        score(&ring, &mut cache);
+        let mut nb = [[0.0; 3]; 3];
+        for (j, row) in nb.iter_mut().enumerate() {
+            for (i, z) in row.iter_mut().enumerate() {
+                *z = cache[&(cx + i as isize - 1, cy + j as isize - 1)];
+            }
+        }
+        let (ox, oy, peak) = refine_peak(&nb);
+        (u + (cx as f64 + ox), v + (cy as f64 + oy), peak)
+    }
+
+    /// The radius maximising the peak NCC, by a parabola in log-radius over `r·e^{±h}`
+    /// (stepping outward while the best lies at an end).
+    fn radius(&self, radius: f64, u: f64, v: f64, h: f64) -> f64 {
+        let score = |m: i32| self.centre(radius * (h * m as f64).exp(), u, v, 1).2;
+        let mut m = 0;
+        let (mut lo, mut mid, mut hi) = (score(-1), score(0), score(1));
+        for _ in 0..6 {
+            if lo > mid && lo >= hi {
+                m -= 1;
+                (hi, mid) = (mid, lo);
+                lo = score(m - 1);
+            } else if hi > mid && hi > lo {
+                m += 1;
+                (lo, mid) = (mid, hi);
+                hi = score(m + 1);
+            } else {
+                break;
+            }
+        }
+        radius * (h * (m as f64 + parabola_vertex(lo, mid, hi))).exp()
+    }
+}

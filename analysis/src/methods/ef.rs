@@ -1,0 +1,482 @@
+//! EF, least-squares ellipse fitting to the body's lit limb.
+//!
+//! 1. Binarise (Otsu's threshold by default) and keep the largest 8-connected component,
+//!    grown by hysteresis through the pixels above the faint level (background + 3σ) connected
+//!    to it, so that its outline reaches the dim parts of the lit limb too.
+//! 2. Boundary points: from each pixel of the component's outer boundary, step outward along
+//!    the row or column (whichever is closer to the edge normal) to where the image falls to the
+//!    background; the sub-pixel edge is where the last five pixels are best fitted by the
+//!    profile of a smooth limb, `A + B·sqrt(e − x)` inside the edge `e` and 0 outside, averaged
+//!    over each pixel ([`limb_edge`]): exact for an anti-aliased step edge (`B = 0`) and for the
+//!    limb of a Lambertian sphere, whose brightness falls or rises as the square root of depth.
+//! 3. Keep the lit limb: with the lighting known and α > 0, the points are rotated so that the
+//!    projected light vector is vertical, and only points whose outward normal faces the Sun
+//!    (within 80°) are kept; terminator points, whose normals face away, are dropped.
+//! 4. Halíř–Flusser direct least-squares ellipse fit; the centre is the estimate, the mean of
+//!    the semi-axes the radius.
+
+use super::{Context, Estimate, Method};
+use crate::ellipse::{Ellipse, fit_ellipse};
+use crate::error::{AnalysisError, Result};
+use crate::image_io::Image;
+use crate::segment::{BBox, detect, label_components, otsu_threshold};
+
+/// Cosine of the widest angle between a kept limb point's outward normal and the Sun direction.
+const MIN_SUN_COS: f64 = 0.17; // 80°
+/// Fewest limb points a fit is attempted with.
+const MIN_POINTS: usize = 12;
+
+/// Ellipse fitting to the lit limb.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Ef {
+    /// Binarisation threshold; Otsu's over the body's bounding box when `None`.
+    pub threshold: Option<f32>,
+}
+
+/// A sub-pixel edge point and its outward unit normal.
+#[derive(Debug, Clone, Copy)]
+pub struct EdgePoint {
+    pub x: f64,
+    pub y: f64,
+    pub nx: f64,
+    pub ny: f64,
+    scan: Scan,
+}
+
+/// The scan that placed an edge point: the centre of its first pixel, the scan direction, and the
+/// pixel values of its profile (background removed).
+#[derive(Debug, Clone, Copy)]
+struct Scan {
+    x: f64,
+    y: f64,
+    dx: f64,
+    dy: f64,
+    profile: [f64; PROFILE],
+}
+
+impl EdgePoint {
+    /// Places the edge along its scan for an edge normal `(nx, ny)`.
+    fn locate(scan: Scan, nx: f64, ny: f64) -> Option<Self> {
+        let along = nx * scan.dx + ny * scan.dy;
+        let across = nx * scan.dy - ny * scan.dx;
+        if along <= 0.0 {
+            return None;
+        }
+        // Centre of the profile's first pixel, then `e − ½` pixels outward.
+        let e = limb_edge(&scan.profile, across.abs() / along)? - 0.5;
+        Some(Self {
+            x: scan.x + e * scan.dx,
+            y: scan.y + e * scan.dy,
+            nx,
+            ny,
+            scan,
+        })
+    }
+}
+
+impl Method for Ef {
+    fn name(&self) -> &'static str {
+        "ef"
+    }
+
+    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate> {
+        let ellipse = self.fit(image, ctx)?.0;
+        Ok(Estimate {
+            u: ellipse.cx,
+            v: ellipse.cy,
+            radius_px: Some(0.5 * (ellipse.a + ellipse.b)),
+        })
+    }
+}
+
+impl Ef {
+    /// The fitted ellipse and the limb points it was fitted to.
+    ///
+    /// The points are placed twice: first with edge normals from the image gradient, then with
+    /// the normals of the first fit (the shading gradient tilts the first ones), and refitted.
+    pub fn fit(&self, image: &Image, ctx: &Context) -> Result<(Ellipse, Vec<EdgePoint>)> {
+        let mut points = self.limb_points(image, ctx)?;
+        let sun = ctx.lighting.map_or([0.0, -1.0], |l| l.image_direction());
+        let mut ellipse = fit_sun_up(&points, sun)?;
+        points = points
+            .iter()
+            .filter_map(|p| {
+                let (nx, ny) = ellipse_normal(&ellipse, p.x, p.y);
+                EdgePoint::locate(p.scan, nx, ny)
+            })
+            .collect();
+        if points.len() >= MIN_POINTS {
+            ellipse = fit_sun_up(&points, sun)?;
+        }
+        let size = (image.width.max(image.height)) as f64;
+        if !(ellipse.a < 4.0 * size && ellipse.cx.is_finite() && ellipse.cy.is_finite()) {
+            return Err(AnalysisError::FitFailed(
+                "the fitted ellipse is implausibly large".into(),
+            ));
+        }
+        Ok((ellipse, points))
+    }
+
+    /// The sub-pixel outline points of the body, lit limb only when the lighting is known.
+    pub fn limb_points(&self, image: &Image, ctx: &Context) -> Result<Vec<EdgePoint>> {
+        let det = detect(image)?;
+        let bg = det.stats.background;
+        let pad = 3;
+        let region = BBox {
+            x0: det.bbox.x0.saturating_sub(pad),
+            y0: det.bbox.y0.saturating_sub(pad),
+            x1: (det.bbox.x1 + pad).min(image.width),
+            y1: (det.bbox.y1 + pad).min(image.height),
+        };
+        let t = self
+            .threshold
+            .unwrap_or_else(|| otsu_threshold(image, region));
+        let faint = if det.faint_threshold < t {
+            det.faint_threshold
+        } else {
+            bg + 0.5 * (t - bg)
+        };
+        let (rw, rh) = (region.width(), region.height());
+        let at = |x: usize, y: usize| image.get(region.x0 + x, region.y0 + y);
+
+        // The largest bright component, and the pixels outside it reachable from the region's rim.
+        let mask: Vec<bool> = (0..rw * rh).map(|k| at(k % rw, k / rw) > t).collect();
+        let (labels, comps) = label_components(&mask, rw, rh);
+        let body = comps
+            .iter()
+            .max_by_key(|c| c.area)
+            .ok_or(AnalysisError::Blank)?
+            .label;
+        let mut inside: Vec<bool> = labels.iter().map(|&l| l == body).collect();
+        grow(&mut inside, rw, rh, |k| at(k % rw, k / rw) > faint);
+        let outside = flood_outside(&inside, rw, rh);
+
+        let mut points = Vec::new();
+        for y in 1..rh - 1 {
+            for x in 1..rw - 1 {
+                if !inside[y * rw + x] {
+                    continue;
+                }
+                for (dx, dy) in [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)] {
+                    let (qx, qy) = ((x as isize + dx) as usize, (y as isize + dy) as usize);
+                    if !outside[qy * rw + qx] {
+                        continue;
+                    }
+                    if let Some(p) = edge_point(image, &region, x, y, dx, dy, t, faint, bg) {
+                        points.push(p);
+                    }
+                }
+            }
+        }
+        let phase = ctx.lighting.map_or(0.0, |l| l.phase_deg);
+        if let Some(l) = ctx.lighting.filter(|_| phase > 0.5) {
+            let [sx, sy] = l.image_direction();
+            points.retain(|p| p.nx * sx + p.ny * sy >= MIN_SUN_COS);
+        }
+        if points.len() < MIN_POINTS {
+            return Err(AnalysisError::NoLimb(format!(
+                "{} limb points, {MIN_POINTS} needed",
+                points.len()
+            )));
+        }
+        Ok(points)
+    }
+}
+
+/// Fits an ellipse to the points rotated so that the light vector `sun` points to image up
+/// (`−v`), and rotates the result back.
+fn fit_sun_up(points: &[EdgePoint], sun: [f64; 2]) -> Result<Ellipse> {
+    // Rotation taking (sx, sy) to (0, −1): cos θ = −sy, sin θ = −sx.
+    let (c, s) = (-sun[1], -sun[0]);
+    let rotated: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (c * p.x - s * p.y, s * p.x + c * p.y))
+        .collect();
+    let e = fit_ellipse(&rotated)?;
+    Ok(Ellipse {
+        cx: c * e.cx + s * e.cy,
+        cy: -s * e.cx + c * e.cy,
+        a: e.a,
+        b: e.b,
+        angle: e.angle - s.atan2(c),
+    })
+}
+
+/// The outward unit normal of the ellipse's level set through `(x, y)`.
+fn ellipse_normal(e: &Ellipse, x: f64, y: f64) -> (f64, f64) {
+    let (s, c) = e.angle.sin_cos();
+    let (dx, dy) = (x - e.cx, y - e.cy);
+    // In the ellipse's own axes the gradient is (p / a², q / b²); rotate it back.
+    let (p, q) = (c * dx + s * dy, -s * dx + c * dy);
+    let (gp, gq) = (p / (e.a * e.a), q / (e.b * e.b));
+    let (gx, gy) = (c * gp - s * gq, s * gp + c * gq);
+    let n = gx.hypot(gy);
+    if n > 0.0 {
+        (gx / n, gy / n)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// Hysteresis: adds to `inside` every pixel 8-connected to it through pixels where `keep` holds.
+fn grow(inside: &mut [bool], w: usize, h: usize, keep: impl Fn(usize) -> bool) {
+    let mut stack: Vec<usize> = (0..inside.len()).filter(|&k| inside[k]).collect();
+    while let Some(k) = stack.pop() {
+        let (x, y) = (k % w, k / w);
+        for ny in y.saturating_sub(1)..(y + 2).min(h) {
+            for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                let n = ny * w + nx;
+                if !inside[n] && keep(n) {
+                    inside[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+    }
+}
+
+/// Pixels not in `inside` that connect (4-neighbours) to the rim of the grid.
+fn flood_outside(inside: &[bool], w: usize, h: usize) -> Vec<bool> {
+    let mut out = vec![false; w * h];
+    let mut stack: Vec<usize> = Vec::new();
+    for x in 0..w {
+        stack.push(x);
+        stack.push((h - 1) * w + x);
+    }
+    for y in 0..h {
+        stack.push(y * w);
+        stack.push(y * w + w - 1);
+    }
+    while let Some(k) = stack.pop() {
+        if inside[k] || out[k] {
+            continue;
+        }
+        out[k] = true;
+        let (x, y) = (k % w, k / w);
+        if x > 0 {
+            stack.push(k - 1);
+        }
+        if x + 1 < w {
+            stack.push(k + 1);
+        }
+        if y > 0 {
+            stack.push(k - w);
+        }
+        if y + 1 < h {
+            stack.push(k + w);
+        }
+    }
+    out
+}
+
+/// The edge met stepping from body pixel `(x, y)` (region coordinates) along `(dx, dy)`.
+#[allow(clippy::too_many_arguments)]
+fn edge_point(
+    image: &Image,
+    region: &BBox,
+    x: usize,
+    y: usize,
+    dx: isize,
+    dy: isize,
+    bright: f32,
+    faint: f32,
+    bg: f32,
+) -> Option<EdgePoint> {
+    let (ax, ay) = ((region.x0 + x) as isize, (region.y0 + y) as isize);
+    let value = |k: isize| -> Option<f32> {
+        let (px, py) = (ax + k * dx, ay + k * dy);
+        (px >= 0 && py >= 0 && (px as usize) < image.width && (py as usize) < image.height)
+            .then(|| image.get(px as usize, py as usize))
+    };
+    // Step outward to the first pixel at the background; give up on re-entering the bright body.
+    let mut k = 1;
+    let stop = loop {
+        let v = value(k)?;
+        if v <= faint {
+            break k;
+        }
+        if v > bright || k > 64 {
+            return None;
+        }
+        k += 1;
+    };
+    let last = stop - 1;
+    // Outward normal from the Sobel gradient at the last pixel above the background.
+    let (lx, ly) = (ax + last * dx, ay + last * dy);
+    if lx < 1 || ly < 1 || lx as usize + 1 >= image.width || ly as usize + 1 >= image.height {
+        return None;
+    }
+    let g = |i: isize, j: isize| image.get((lx + i) as usize, (ly + j) as usize) as f64;
+    let gx = g(1, -1) + 2.0 * g(1, 0) + g(1, 1) - g(-1, -1) - 2.0 * g(-1, 0) - g(-1, 1);
+    let gy = g(-1, 1) + 2.0 * g(0, 1) + g(1, 1) - g(-1, -1) - 2.0 * g(0, -1) - g(1, -1);
+    let norm = gx.hypot(gy);
+    if norm <= 0.0 {
+        return None;
+    }
+    let (nx, ny) = (-gx / norm, -gy / norm);
+    // Only the axis closest to the normal places this edge.
+    if nx * (dx as f64) + ny * (dy as f64) < 0.7 {
+        return None;
+    }
+    // The last pixels up to the background, fitted with the profile of a smooth limb.
+    let first = last + 2 - PROFILE as isize;
+    let mut profile = [0.0f64; PROFILE];
+    for (j, p) in profile.iter_mut().enumerate() {
+        *p = (value(first + j as isize)? - bg) as f64;
+    }
+    let scan = Scan {
+        x: (ax + first * dx) as f64 + 0.5,
+        y: (ay + first * dy) as f64 + 0.5,
+        dx: dx as f64,
+        dy: dy as f64,
+        profile,
+    };
+    EdgePoint::locate(scan, nx, ny)
+}
+
+/// Pixels in an edge profile: the last [`PROFILE`] pixels up to and including the first one at
+/// the background.
+pub const PROFILE: usize = 7;
+
+/// Sub-pixel edge of a profile of pixel means `m[j]` (pixel `j` covers `[j, j+1)`, the body on the
+/// low side, `m[PROFILE − 1]` at the background): the `e` in `[PROFILE − 3, PROFILE]` minimising
+/// the least-squares misfit of the pixel means of the smooth-limb profile
+/// `f(x) = A + B·sqrt(e − x) + C·(e − x)` for `x < e`, 0 beyond, with `A`, `B`, `C` solved
+/// linearly for each `e`. (Near a smooth limb, Lambertian shading is a constant, a linear term
+/// from the Sun-facing slope and a square root from the normal turning away from the camera.)
+///
+/// `slant` is the tangent of the angle between the edge normal and the scan line: each pixel then
+/// averages the profile over edge positions `e ± slant/2` across its height.
+pub fn limb_edge(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
+    // Pixel means over [s−1, s] of the step, the root and the ramp (arguments are the distance
+    // from the pixel's inner side to the edge), and their antiderivatives for the slanted case.
+    let p = |s: f64, k: f64| if s > 0.0 { s.powf(k) } else { 0.0 };
+    let step = |s: f64| s.clamp(0.0, 1.0);
+    let root = |s: f64| (2.0 / 3.0) * (p(s, 1.5) - p(s - 1.0, 1.5));
+    let ramp = |s: f64| 0.5 * (p(s, 2.0) - p(s - 1.0, 2.0));
+    let step_int = |s: f64| 0.5 * (p(s, 2.0) - p(s - 1.0, 2.0));
+    let root_int = |s: f64| (4.0 / 15.0) * (p(s, 2.5) - p(s - 1.0, 2.5));
+    let ramp_int = |s: f64| (p(s, 3.0) - p(s - 1.0, 3.0)) / 6.0;
+    let t = slant.abs().min(1.5);
+    let basis = |s: f64| -> [f64; 3] {
+        if t < 1e-6 {
+            [step(s), root(s), ramp(s)]
+        } else {
+            let (a, b) = (s - 0.5 * t, s + 0.5 * t);
+            [
+                (step_int(b) - step_int(a)) / t,
+                (root_int(b) - root_int(a)) / t,
+                (ramp_int(b) - ramp_int(a)) / t,
+            ]
+        }
+    };
+    let misfit = |e: f64| -> f64 {
+        let mut ata = [[0.0; 3]; 3];
+        let mut atm = [0.0; 3];
+        let mut mm = 0.0;
+        for (j, &v) in m.iter().enumerate() {
+            let g = basis(e - j as f64);
+            for r in 0..3 {
+                for c in 0..3 {
+                    ata[r][c] += g[r] * g[c];
+                }
+                atm[r] += g[r] * v;
+            }
+            mm += v * v;
+        }
+        let coef = solve_spd(ata, atm);
+        mm - (0..3).map(|r| coef[r] * atm[r]).sum::<f64>()
+    };
+    let steps = 96;
+    let (lo, hi) = ((PROFILE - 3) as f64, PROFILE as f64);
+    let grid: Vec<f64> = (0..=steps)
+        .map(|k| misfit(lo + (hi - lo) * k as f64 / steps as f64))
+        .collect();
+    let k = (0..=steps).min_by(|&a, &b| grid[a].total_cmp(&grid[b]))?;
+    let dx = (hi - lo) / steps as f64;
+    // Golden-section refinement inside the neighbouring grid cells.
+    let (mut a, mut b) = (
+        lo + dx * (k.max(1) - 1) as f64,
+        lo + dx * (k + 1).min(steps) as f64,
+    );
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+    let (mut f1, mut f2) = (misfit(x1), misfit(x2));
+    for _ in 0..30 {
+        if f1 <= f2 {
+            (b, x2, f2) = (x2, x1, f1);
+            x1 = b - g * (b - a);
+            f1 = misfit(x1);
+        } else {
+            (a, x1, f1) = (x1, x2, f2);
+            x2 = a + g * (b - a);
+            f2 = misfit(x2);
+        }
+    }
+    let e = 0.5 * (a + b);
+    e.is_finite().then_some(e)
+}
+
+/// Least-squares coefficients from the normal equations `A x = b` (`A` symmetric positive
+/// semi-definite), dropping directions that the data do not determine.
+fn solve_spd(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
+    let scale = a[0][0].max(a[1][1]).max(a[2][2]);
+    let mut x = [0.0; 3];
+    let mut active = [true; 3];
+    // Gaussian elimination with diagonal pivoting; a vanishing pivot drops that basis function.
+    for k in 0..3 {
+        if a[k][k] <= 1e-10 * scale {
+            active[k] = false;
+            continue;
+        }
+        for r in k + 1..3 {
+            let f = a[r][k] / a[k][k];
+            for c in k..3 {
+                a[r][c] -= f * a[k][c];
+            }
+            b[r] -= f * b[k];
+        }
+    }
+    for k in (0..3).rev() {
+        if !active[k] {
+            continue;
+        }
+        let s: f64 = (k + 1..3).map(|c| a[k][c] * x[c]).sum();
+        x[k] = (b[k] - s) / a[k][k];
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pixel means of the limb profile `a + b·sqrt(e − x)` by fine sampling.
+    fn profile(a: f64, b: f64, e: f64) -> [f64; PROFILE] {
+        let mut m = [0.0; PROFILE];
+        let n = 4000;
+        for (j, v) in m.iter_mut().enumerate() {
+            for s in 0..n {
+                let x = j as f64 + (s as f64 + 0.5) / n as f64;
+                if x < e {
+                    *v += (a + b * (e - x).sqrt()) / n as f64;
+                }
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn limb_edge_of_steps_and_root_profiles() {
+        for (a, b, e) in [
+            (1.0, 0.0, 5.3),
+            (1.0, 0.0, 6.9),
+            (0.0, 1.0, 5.7),
+            (0.5, 0.3, 6.2),
+            (0.5, -0.2, 5.55),
+        ] {
+            let got = limb_edge(&profile(a, b, e), 0.0).unwrap();
+            assert!((got - e).abs() < 2e-3, "{a} {b} {e}: {got}");
+        }
+    }
+}

@@ -1,0 +1,462 @@
+//! Zero-mean normalised cross-correlation (equation 4 of the study) of an image with a template
+//! over every placement where the template lies inside the image:
+//!
+//! `NCC(p) = Σ (I − Ī_p)(T − T̄) / sqrt(Σ (I − Ī_p)² · Σ (T − T̄)²)`, `Ī_p` the image mean under
+//! the template at placement `p`.
+//!
+//! The numerator is one FFT correlation with the zero-mean template (the `Ī_p` term vanishes
+//! against it); the image term of the denominator comes from summed-area tables of `I` and `I²`.
+//! A window of constant image (zero variance) scores 0.
+
+use std::sync::Arc;
+
+use rustfft::num_complex::Complex64;
+
+use crate::fft::{Fft2, fast_len, plan};
+use crate::image_io::Image;
+
+/// NCC values over placements: entry `(x, y)` puts the template's top-left pixel on image pixel
+/// `(x, y)`; `width = W − w + 1`, `height = H − h + 1`.
+#[derive(Debug, Clone)]
+pub struct NccMap {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f64>,
+}
+
+impl NccMap {
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> f64 {
+        self.data[y * self.width + x]
+    }
+
+    /// The best placement and its score.
+    pub fn argmax(&self) -> (usize, usize, f64) {
+        let (k, v) = self
+            .data
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |best, (k, &v)| {
+                if v > best.1 { (k, v) } else { best }
+            });
+        (k % self.width, k / self.width, v)
+    }
+
+    /// The 3×3 neighbourhood of `(x, y)`, edges clamped.
+    pub fn neighbourhood(&self, x: usize, y: usize) -> [[f64; 3]; 3] {
+        let mut out = [[0.0; 3]; 3];
+        for (dy, row) in out.iter_mut().enumerate() {
+            for (dx, v) in row.iter_mut().enumerate() {
+                let xx = (x + dx).saturating_sub(1).min(self.width - 1);
+                let yy = (y + dy).saturating_sub(1).min(self.height - 1);
+                *v = self.get(xx, yy);
+            }
+        }
+        out
+    }
+}
+
+/// An image made ready for correlation: its spectrum (zero-padded to a fast FFT size) and its
+/// summed-area tables.
+pub struct PreparedImage {
+    pub width: usize,
+    pub height: usize,
+    fft: Arc<Fft2>,
+    spectrum: Vec<Complex64>,
+    sat: SummedArea,
+}
+
+impl PreparedImage {
+    pub fn new(image: &Image) -> Self {
+        let (fh, fw) = (fast_len(image.height), fast_len(image.width));
+        let fft = plan(fh, fw);
+        let mut spectrum = vec![Complex64::default(); fh * fw];
+        for j in 0..image.height {
+            for (i, &x) in image.row(j).iter().enumerate() {
+                spectrum[j * fw + i].re = x as f64;
+            }
+        }
+        let mut scratch = vec![Complex64::default(); fh * fw];
+        fft.forward(&mut spectrum, &mut scratch);
+        Self {
+            width: image.width,
+            height: image.height,
+            fft,
+            spectrum,
+            sat: SummedArea::new(image),
+        }
+    }
+
+    /// The FFT grid `(height, width)` templates must be prepared for.
+    pub fn fft_size(&self) -> (usize, usize) {
+        (self.fft.height, self.fft.width)
+    }
+}
+
+/// A zero-mean template's conjugate spectrum on a given FFT grid.
+pub struct PreparedTemplate {
+    pub width: usize,
+    pub height: usize,
+    fft_size: (usize, usize),
+    conj_spectrum: Vec<Complex64>,
+    /// `sqrt(Σ (T − T̄)²)`.
+    norm: f64,
+}
+
+impl PreparedTemplate {
+    pub fn new(template: &Image, fft_size: (usize, usize)) -> Self {
+        let (fh, fw) = fft_size;
+        assert!(
+            template.width <= fw && template.height <= fh,
+            "template larger than FFT grid"
+        );
+        let zm = ZeroMean::new(template);
+        let mut spectrum = vec![Complex64::default(); fh * fw];
+        for j in 0..zm.height {
+            for i in 0..zm.width {
+                spectrum[j * fw + i].re = zm.data[j * zm.width + i];
+            }
+        }
+        let mut scratch = vec![Complex64::default(); fh * fw];
+        plan(fh, fw).forward(&mut spectrum, &mut scratch);
+        for c in &mut spectrum {
+            *c = c.conj();
+        }
+        Self {
+            width: template.width,
+            height: template.height,
+            fft_size,
+            conj_spectrum: spectrum,
+            norm: zm.norm,
+        }
+    }
+}
+
+/// NCC maps of `image` with each template (two templates share one inverse FFT, as the real and
+/// imaginary parts of one complex correlation).
+pub fn ncc_maps(image: &PreparedImage, templates: &[&PreparedTemplate]) -> Vec<NccMap> {
+    let (fh, fw) = image.fft_size();
+    let n = fh * fw;
+    let scale = 1.0 / n as f64;
+    let mut buf = vec![Complex64::default(); n];
+    let mut scratch = vec![Complex64::default(); n];
+    let mut out = Vec::with_capacity(templates.len());
+    for pair in templates.chunks(2) {
+        for t in pair {
+            assert_eq!(
+                t.fft_size,
+                (fh, fw),
+                "template prepared for another FFT grid"
+            );
+        }
+        let i = Complex64::new(0.0, 1.0);
+        match pair {
+            [a, b] => {
+                for (k, c) in buf.iter_mut().enumerate() {
+                    let s = image.spectrum[k];
+                    *c = s * a.conj_spectrum[k] + i * (s * b.conj_spectrum[k]);
+                }
+            }
+            [a] => {
+                for (k, c) in buf.iter_mut().enumerate() {
+                    *c = image.spectrum[k] * a.conj_spectrum[k];
+                }
+            }
+            _ => unreachable!(),
+        }
+        image.fft.inverse(&mut buf, &mut scratch);
+        out.push(normalise(image, pair[0], &buf, fw, scale, |c| c.re));
+        if let [_, b] = pair {
+            out.push(normalise(image, b, &buf, fw, scale, |c| c.im));
+        }
+    }
+    out
+}
+
+fn normalise(
+    image: &PreparedImage,
+    t: &PreparedTemplate,
+    corr: &[Complex64],
+    fw: usize,
+    scale: f64,
+    part: impl Fn(&Complex64) -> f64,
+) -> NccMap {
+    let (mw, mh) = (image.width + 1 - t.width, image.height + 1 - t.height);
+    let k = (t.width * t.height) as f64;
+    let mut data = Vec::with_capacity(mw * mh);
+    for y in 0..mh {
+        for x in 0..mw {
+            let (s1, s2) = image.sat.window(x, y, t.width, t.height);
+            let var = s2 - s1 * s1 / k;
+            let num = part(&corr[y * fw + x]) * scale;
+            data.push(score(num, var, s2, t.norm));
+        }
+    }
+    NccMap {
+        width: mw,
+        height: mh,
+        data,
+    }
+}
+
+#[inline]
+fn score(num: f64, var_image: f64, sum_sq: f64, norm_t: f64) -> f64 {
+    if var_image <= 1e-12 * sum_sq || var_image <= 0.0 || norm_t <= 0.0 {
+        0.0
+    } else {
+        (num / (var_image.sqrt() * norm_t)).clamp(-1.0, 1.0)
+    }
+}
+
+/// Summed-area tables of `I` and `I²` (`(W+1) × (H+1)`, a zero first row and column).
+struct SummedArea {
+    stride: usize,
+    s1: Vec<f64>,
+    s2: Vec<f64>,
+}
+
+impl SummedArea {
+    fn new(image: &Image) -> Self {
+        let stride = image.width + 1;
+        let mut s1 = vec![0.0; stride * (image.height + 1)];
+        let mut s2 = vec![0.0; stride * (image.height + 1)];
+        for j in 0..image.height {
+            let (mut r1, mut r2) = (0.0, 0.0);
+            for (i, &x) in image.row(j).iter().enumerate() {
+                let x = x as f64;
+                r1 += x;
+                r2 += x * x;
+                let k = (j + 1) * stride + i + 1;
+                s1[k] = s1[k - stride] + r1;
+                s2[k] = s2[k - stride] + r2;
+            }
+        }
+        Self { stride, s1, s2 }
+    }
+
+    /// `(Σ I, Σ I²)` over the `w × h` window with top-left pixel `(x, y)`.
+    #[inline]
+    fn window(&self, x: usize, y: usize, w: usize, h: usize) -> (f64, f64) {
+        let (a, b) = (y * self.stride + x, y * self.stride + x + w);
+        let (c, d) = ((y + h) * self.stride + x, (y + h) * self.stride + x + w);
+        (
+            self.s1[d] - self.s1[b] - self.s1[c] + self.s1[a],
+            self.s2[d] - self.s2[b] - self.s2[c] + self.s2[a],
+        )
+    }
+}
+
+/// A template less its mean, for direct evaluation at chosen placements.
+#[derive(Debug, Clone)]
+pub struct ZeroMean {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f64>,
+    pub norm: f64,
+}
+
+impl ZeroMean {
+    pub fn new(template: &Image) -> Self {
+        let n = template.data.len() as f64;
+        let mean = template.data.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let data: Vec<f64> = template.data.iter().map(|&x| x as f64 - mean).collect();
+        let norm = data.iter().map(|x| x * x).sum::<f64>().sqrt();
+        Self {
+            width: template.width,
+            height: template.height,
+            data,
+            norm,
+        }
+    }
+}
+
+/// Equation 4 evaluated directly at one placement (top-left pixel `(x0, y0)`, which may lie
+/// partly outside the image: pixels outside read as `outside`).
+pub fn ncc_at(image: &Image, t: &ZeroMean, x0: isize, y0: isize, outside: f32) -> f64 {
+    let (mut s1, mut s2, mut num) = (0.0, 0.0, 0.0);
+    let inside_x = x0 >= 0 && x0 as usize + t.width <= image.width;
+    for b in 0..t.height {
+        let y = y0 + b as isize;
+        let trow = &t.data[b * t.width..(b + 1) * t.width];
+        if y >= 0 && (y as usize) < image.height && inside_x {
+            let row = &image.row(y as usize)[x0 as usize..x0 as usize + t.width];
+            for (&iv, &tv) in row.iter().zip(trow) {
+                let iv = iv as f64;
+                s1 += iv;
+                s2 += iv * iv;
+                num += iv * tv;
+            }
+        } else {
+            for (a, &tv) in trow.iter().enumerate() {
+                let x = x0 + a as isize;
+                let inside =
+                    y >= 0 && (y as usize) < image.height && x >= 0 && (x as usize) < image.width;
+                let iv = if inside {
+                    image.get(x as usize, y as usize)
+                } else {
+                    outside
+                } as f64;
+                s1 += iv;
+                s2 += iv * iv;
+                num += iv * tv;
+            }
+        }
+    }
+    let k = (t.width * t.height) as f64;
+    score(num, s2 - s1 * s1 / k, s2, t.norm)
+}
+
+/// The NCC map by the textbook double sum of equation 4, image mean subtracted in every window:
+/// the slow reference the FFT path is tested against.
+pub fn ncc_direct(image: &Image, template: &Image) -> NccMap {
+    let (w, h) = (template.width, template.height);
+    let (mw, mh) = (image.width + 1 - w, image.height + 1 - h);
+    let tmean = template.data.iter().map(|&x| x as f64).sum::<f64>() / (w * h) as f64;
+    let mut data = Vec::with_capacity(mw * mh);
+    for y in 0..mh {
+        for x in 0..mw {
+            let mut imean = 0.0;
+            for b in 0..h {
+                for a in 0..w {
+                    imean += image.get(x + a, y + b) as f64;
+                }
+            }
+            imean /= (w * h) as f64;
+            let (mut num, mut di, mut dt) = (0.0, 0.0, 0.0);
+            for b in 0..h {
+                for a in 0..w {
+                    let ii = image.get(x + a, y + b) as f64 - imean;
+                    let tt = template.get(a, b) as f64 - tmean;
+                    num += ii * tt;
+                    di += ii * ii;
+                    dt += tt * tt;
+                }
+            }
+            data.push(if di > 0.0 && dt > 0.0 {
+                num / (di * dt).sqrt()
+            } else {
+                0.0
+            });
+        }
+    }
+    NccMap {
+        width: mw,
+        height: mh,
+        data,
+    }
+}
+
+/// Sub-pixel peak from a least-squares quadric `z = a + bx + cy + dx² + exy + fy²` over a 3×3
+/// neighbourhood (`values[dy][dx]`, offsets −1..=1): the offset of the maximum (each coordinate
+/// clamped to ±1) and the fitted peak value. Where the quadric has no maximum, each axis falls back
+/// to a parabola through its three central values.
+pub fn refine_peak(values: &[[f64; 3]; 3]) -> (f64, f64, f64) {
+    let (mut sx, mut sy, mut sxy, mut sxx, mut syy, mut mean) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for (j, row) in values.iter().enumerate() {
+        for (i, &z) in row.iter().enumerate() {
+            let (x, y) = (i as f64 - 1.0, j as f64 - 1.0);
+            sx += x * z;
+            sy += y * z;
+            sxy += x * y * z;
+            sxx += (x * x - 2.0 / 3.0) * z;
+            syy += (y * y - 2.0 / 3.0) * z;
+            mean += z / 9.0;
+        }
+    }
+    let (b, c, e) = (sx / 6.0, sy / 6.0, sxy / 4.0);
+    let (d, f) = (sxx / 2.0, syy / 2.0);
+    let a = mean - (d + f) * 2.0 / 3.0;
+    let det = 4.0 * d * f - e * e;
+    let (x, y) = if d < 0.0 && det > 0.0 {
+        ((-b * 2.0 * f + c * e) / det, (-c * 2.0 * d + b * e) / det)
+    } else {
+        (
+            parabola_vertex(values[1][0], values[1][1], values[1][2]),
+            parabola_vertex(values[0][1], values[1][1], values[2][1]),
+        )
+    };
+    let (x, y) = (x.clamp(-1.0, 1.0), y.clamp(-1.0, 1.0));
+    (x, y, a + b * x + c * y + d * x * x + e * x * y + f * y * y)
+}
+
+/// Vertex offset (in −1..=1) of the parabola through `(−1, a)`, `(0, b)`, `(1, c)`; 0 if flat or
+/// not a maximum.
+pub fn parabola_vertex(a: f64, b: f64, c: f64) -> f64 {
+    let curv = a - 2.0 * b + c;
+    if curv >= 0.0 {
+        0.0
+    } else {
+        (0.5 * (a - c) / curv).clamp(-1.0, 1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pseudo_random(w: usize, h: usize, seed: u64) -> Image {
+        let mut s = seed;
+        Image::from_fn(w, h, |_, _| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 40) % 1000) as f32 / 7.0
+        })
+    }
+
+    #[test]
+    fn fft_ncc_matches_direct_equation_4() {
+        let image = pseudo_random(37, 29, 1);
+        let mut image2 = image.clone();
+        // A flat patch: windows of zero variance score 0 on both paths.
+        for j in 0..12 {
+            for i in 0..12 {
+                image2.data[j * 37 + i] = 5.0;
+            }
+        }
+        for img in [image, image2] {
+            let t1 = pseudo_random(9, 7, 2);
+            let t2 = pseudo_random(11, 8, 3);
+            let t3 = Image::from_fn(6, 5, |i, j| img.get(i + 10, j + 3));
+            let prepared = PreparedImage::new(&img);
+            let size = prepared.fft_size();
+            let pts: Vec<PreparedTemplate> = [&t1, &t2, &t3]
+                .iter()
+                .map(|t| PreparedTemplate::new(t, size))
+                .collect();
+            let maps = ncc_maps(&prepared, &pts.iter().collect::<Vec<_>>());
+            for (t, fast) in [&t1, &t2, &t3].iter().zip(&maps) {
+                let slow = ncc_direct(&img, t);
+                assert_eq!((fast.width, fast.height), (slow.width, slow.height));
+                let zm = ZeroMean::new(t);
+                for y in 0..slow.height {
+                    for x in 0..slow.width {
+                        let (f, s) = (fast.get(x, y), slow.get(x, y));
+                        assert!((f - s).abs() < 1e-6, "({x},{y}): fft {f} vs direct {s}");
+                        let d = ncc_at(&img, &zm, x as isize, y as isize, 0.0);
+                        assert!((d - s).abs() < 1e-6, "({x},{y}): ncc_at {d} vs {s}");
+                    }
+                }
+            }
+            // The template cut from the image matches itself exactly.
+            let (x, y, v) = maps[2].argmax();
+            assert_eq!((x, y), (10, 3));
+            assert!((v - 1.0).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn quadric_peak() {
+        let f = |x: f64, y: f64| {
+            1.0 - 0.3 * (x - 0.25).powi(2) - 0.2 * (y + 0.4).powi(2) + 0.05 * (x - 0.25) * (y + 0.4)
+        };
+        let mut v = [[0.0; 3]; 3];
+        for (j, row) in v.iter_mut().enumerate() {
+            for (i, z) in row.iter_mut().enumerate() {
+                *z = f(i as f64 - 1.0, j as f64 - 1.0);
+            }
+        }
+        let (x, y, p) = refine_peak(&v);
+        assert!((x - 0.25).abs() < 1e-12 && (y + 0.4).abs() < 1e-12 && (p - 1.0).abs() < 1e-12);
+    }
+}

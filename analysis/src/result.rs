@@ -1,0 +1,110 @@
+//! One method's result for one image (CONVENTIONS §6), and its JSON and CSV forms.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::methods::{Context, Estimate};
+
+/// `image`, `method`, the estimate (`u`, `v`, `radius_px`, `range`), `cee_px` against the
+/// sidecar's `com_px`, or `error` and no numbers; plus the method's run time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodResult {
+    pub image: String,
+    pub method: String,
+    pub u: Option<f64>,
+    pub v: Option<f64>,
+    pub radius_px: Option<f64>,
+    pub range: Option<f64>,
+    pub cee_px: Option<f64>,
+    pub error: Option<String>,
+    /// Wall time of the method on this image (not in §6; 0 when it did not run).
+    pub seconds: f64,
+}
+
+impl MethodResult {
+    /// The record of `outcome`; `com_px` is the true centre when a sidecar gives one.
+    pub fn new(
+        image: &str,
+        method: &str,
+        outcome: &Result<Estimate>,
+        ctx: &Context,
+        com_px: Option<[f64; 2]>,
+        seconds: f64,
+    ) -> Self {
+        let mut r = Self {
+            image: image.to_owned(),
+            method: method.to_owned(),
+            u: None,
+            v: None,
+            radius_px: None,
+            range: None,
+            cee_px: None,
+            error: None,
+            seconds,
+        };
+        match outcome {
+            Ok(e) => {
+                r.u = Some(e.u);
+                r.v = Some(e.v);
+                r.radius_px = e.radius_px;
+                r.range = e.range(ctx);
+                r.cee_px = com_px.map(|c| e.cee(c));
+            }
+            Err(err) => r.error = Some(err.to_string()),
+        }
+        r
+    }
+
+    /// The CSV header matching [`MethodResult::csv_row`].
+    pub const CSV_HEADER: &'static str = "image,method,u,v,radius_px,range,cee_px,error,seconds";
+
+    /// One CSV row (empty cells for nulls, text fields quoted when needed).
+    pub fn csv_row(&self) -> String {
+        let num = |x: Option<f64>| x.map_or(String::new(), |x| format!("{x}"));
+        [
+            csv_text(&self.image),
+            csv_text(&self.method),
+            num(self.u),
+            num(self.v),
+            num(self.radius_px),
+            num(self.range),
+            num(self.cee_px),
+            csv_text(self.error.as_deref().unwrap_or("")),
+            format!("{:.6}", self.seconds),
+        ]
+        .join(",")
+    }
+}
+
+fn csv_text(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_owned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::AnalysisError;
+
+    #[test]
+    fn records_and_csv() {
+        let ctx = Context::default();
+        let ok = Ok(Estimate {
+            u: 3.0,
+            v: 4.0,
+            radius_px: None,
+        });
+        let r = MethodResult::new("a.png", "cob", &ok, &ctx, Some([0.0, 0.0]), 0.5);
+        assert_eq!(r.cee_px, Some(5.0));
+        assert_eq!(r.csv_row(), "a.png,cob,3,4,,,5,,0.500000");
+        let err = Err(AnalysisError::Blank);
+        let r = MethodResult::new("b,c.png", "ef", &err, &ctx, Some([0.0, 0.0]), 0.0);
+        assert!(r.u.is_none() && r.cee_px.is_none() && r.error.is_some());
+        assert!(r.csv_row().starts_with("\"b,c.png\",ef,,,,,,blank image"));
+        let json = serde_json::to_value(&r).unwrap();
+        assert!(json["u"].is_null() && json["radius_px"].is_null());
+    }
+}

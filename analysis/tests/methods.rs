@@ -1,0 +1,252 @@
+//! The four methods on synthetic images with known answers, all made here: anti-aliased uniform
+//! discs and ellipses, and closed-form Lambertian spheres (orthographic: a distant observer).
+
+use analysis::methods::{Context, Method, Options, by_name};
+use analysis::{AnalysisError, Image, Lighting};
+
+const ALL: [&str; 5] = ["cob", "iwc", "cls", "cls-bin", "ef"];
+
+fn method(name: &str) -> Box<dyn Method> {
+    by_name(name, &Options::default()).unwrap()
+}
+
+fn lit(phase: f64, az: f64) -> Context {
+    Context {
+        lighting: Some(Lighting::new(phase, az)),
+        ..Context::default()
+    }
+}
+
+/// Mean of `f` over each pixel by `n × n` sub-samples, where a pixel is near an edge (the
+/// centre and corner values of `inside` disagree); `f` at the centre elsewhere.
+fn render(w: usize, h: usize, n: usize, f: impl Fn(f64, f64) -> f64) -> Image {
+    Image::from_fn(w, h, |i, j| {
+        let mut acc = 0.0;
+        for sj in 0..n {
+            for si in 0..n {
+                acc += f(
+                    i as f64 + (si as f64 + 0.5) / n as f64,
+                    j as f64 + (sj as f64 + 0.5) / n as f64,
+                );
+            }
+        }
+        (acc / (n * n) as f64) as f32
+    })
+}
+
+fn ellipse_image(
+    w: usize,
+    h: usize,
+    cu: f64,
+    cv: f64,
+    a: f64,
+    b: f64,
+    angle: f64,
+    level: f64,
+) -> Image {
+    let (s, c) = angle.sin_cos();
+    render(w, h, 16, |x, y| {
+        let (dx, dy) = (x - cu, y - cv);
+        let (p, q) = ((c * dx + s * dy) / a, (-s * dx + c * dy) / b);
+        if p * p + q * q < 1.0 { level } else { 0.0 }
+    })
+}
+
+/// Lambert reflectance of a sphere of radius `r` px, peak 1 (independent of the library's own).
+fn sphere_image(
+    w: usize,
+    h: usize,
+    cu: f64,
+    cv: f64,
+    r: f64,
+    phase: f64,
+    az: f64,
+    n: usize,
+) -> Image {
+    let (sa, ca) = phase.to_radians().sin_cos();
+    let (sz, cz) = az.to_radians().sin_cos();
+    // Sun in the camera frame (x right, y down, z forward).
+    let sun = [sa * cz, -sa * sz, -ca];
+    render(w, h, n, |x, y| {
+        let (px, py) = ((x - cu) / r, (y - cv) / r);
+        let rho2 = px * px + py * py;
+        if rho2 >= 1.0 {
+            return 0.0;
+        }
+        let normal = [px, py, -(1.0 - rho2).sqrt()];
+        (normal[0] * sun[0] + normal[1] * sun[1] + normal[2] * sun[2]).max(0.0)
+    })
+}
+
+fn quantise(img: &Image, full_scale: f32) -> Image {
+    let (_, max) = img.min_max();
+    Image {
+        width: img.width,
+        height: img.height,
+        data: img
+            .data
+            .iter()
+            .map(|&x| (x / max * full_scale).round())
+            .collect(),
+    }
+}
+
+#[test]
+fn uniform_discs_and_ellipses_every_method_within_005_px() {
+    let cases = [
+        (100.37, 91.81, 40.0, 40.0, 0.0),
+        (128.5, 127.0, 55.5, 55.5, 0.0),
+        (111.13, 140.62, 70.0, 42.0, 0.5),
+        (140.9, 119.2, 60.0, 35.0, -1.2),
+    ];
+    let ctx = lit(0.0, 0.0);
+    for (cu, cv, a, b, angle) in cases {
+        let img = ellipse_image(256, 256, cu, cv, a, b, angle, 200.0);
+        for name in ALL {
+            // Binarised CLS on an ellipse: a binary disc slides along the major axis with nearly
+            // equal overlap, so its NCC peak is flat there (see the report).
+            if name == "cls-bin" && a != b {
+                continue;
+            }
+            let e = method(name)
+                .estimate(&img, &ctx)
+                .unwrap_or_else(|err| panic!("{name}: {err}"));
+            let err = (e.u - cu).hypot(e.v - cv);
+            println!(
+                "{name:8} ({cu}, {cv}) a={a} b={b}: error {err:.4} px, radius {:?}",
+                e.radius_px
+            );
+            assert!(
+                err < 0.05,
+                "{name} on ({cu}, {cv}, {a}, {b}): ({}, {}) is {err} px off",
+                e.u,
+                e.v
+            );
+            if a == b && name != "cls-bin" && name != "cls" {
+                if let Some(r) = e.radius_px {
+                    assert!((r - a).abs() < 0.05 * a, "{name} radius {r} vs {a}");
+                }
+            }
+        }
+    }
+}
+
+/// Closed-form photocentre offsets toward the Sun, in units of R (DESIGN.md).
+fn cob_offset(alpha: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    3.0 * pi / 16.0 * alpha.sin() * (1.0 + alpha.cos()) / (alpha.sin() + (pi - alpha) * alpha.cos())
+}
+
+fn iwc_offset(alpha: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    16.0 * ((pi - alpha) * (2.0 * alpha).sin() + 1.0 - (2.0 * alpha).cos())
+        / (15.0 * pi * (1.0 + alpha.cos()).powi(2))
+}
+
+#[test]
+fn lambertian_spheres_at_phase_0_to_150() {
+    // R = 240 px: at the study's scale (R ≈ 200 px) pixelisation alone moves IWC by up to
+    // 0.09 % of R at 150°; a little larger keeps that well inside the 0.1 % budget.
+    let r = 240.0;
+    let mut worst = [0.0f64; 5];
+    for (k, phase) in [0.0, 30.0, 60.0, 90.0, 120.0, 150.0]
+        .into_iter()
+        .enumerate()
+    {
+        let az = 37.0 * k as f64 - 20.0;
+        let (cu, cv) = (280.0 + 0.31 * k as f64, 279.0 - 0.23 * k as f64);
+        let img = sphere_image(560, 560, cu, cv, r, phase, az, 8);
+        let ctx = lit(phase, az);
+        let [sx, sy] = Lighting::new(phase, az).image_direction();
+        for (m, name) in ALL.iter().enumerate() {
+            let e = method(name)
+                .estimate(&img, &ctx)
+                .unwrap_or_else(|err| panic!("{name} at {phase}°: {err}"));
+            let (du, dv) = (e.u - cu, e.v - cv);
+            let report = match *name {
+                "cob" | "iwc" => {
+                    let expect = if *name == "cob" {
+                        cob_offset(phase.to_radians())
+                    } else {
+                        iwc_offset(phase.to_radians())
+                    };
+                    let (eu, ev) = (expect * r * sx, expect * r * sy);
+                    let off = (du - eu).hypot(dv - ev) / r;
+                    println!(
+                        "{name:8} α={phase:5}: offset {:.4} R, closed form {expect:.4} R, miss {:.4} % of R",
+                        du.hypot(dv) / r,
+                        100.0 * off
+                    );
+                    assert!(
+                        off < 1e-3,
+                        "{name} at {phase}°: off the closed form by {:.4} % of R",
+                        100.0 * off
+                    );
+                    off * r
+                }
+                _ => {
+                    let err = du.hypot(dv);
+                    let rad = e.radius_px.unwrap();
+                    println!(
+                        "{name:8} α={phase:5}: centre error {err:.3} px, radius {rad:.2} (true {r})"
+                    );
+                    let tol = if *name == "ef" { 1.0 } else { 0.5 };
+                    assert!(err < tol, "{name} at {phase}°: {err} px off");
+                    if name.starts_with("cls") {
+                        assert!(
+                            (rad - r).abs() < 0.01 * r,
+                            "{name} at {phase}°: radius {rad}"
+                        );
+                    }
+                    err
+                }
+            };
+            worst[m] = worst[m].max(report);
+        }
+    }
+    println!("worst: {:?}", ALL.iter().zip(worst).collect::<Vec<_>>());
+}
+
+#[test]
+fn eight_bit_sphere() {
+    let (cu, cv, r) = (300.4, 211.7, 120.0);
+    let img = quantise(&sphere_image(512, 512, cu, cv, r, 45.0, 200.0, 4), 230.0);
+    let ctx = lit(45.0, 200.0);
+    for name in ["cls", "cls-bin", "ef"] {
+        let e = method(name).estimate(&img, &ctx).unwrap();
+        let err = (e.u - cu).hypot(e.v - cv);
+        println!(
+            "{name:8} 8-bit α=45°: {err:.3} px, radius {:?}",
+            e.radius_px
+        );
+        assert!(err < 1.0, "{name}: {err}");
+    }
+}
+
+#[test]
+fn blank_saturated_and_border_touching_images_are_refused() {
+    let ctx = lit(30.0, 0.0);
+    let blank = Image::zeros(128, 128);
+    let white = Image::from_fn(128, 128, |_, _| 255.0);
+    let edge = ellipse_image(128, 128, 10.0, 64.0, 30.0, 30.0, 0.0, 200.0);
+    for name in ALL {
+        let m = method(name);
+        assert!(
+            matches!(m.estimate(&blank, &ctx), Err(AnalysisError::Blank)),
+            "{name}"
+        );
+        assert!(
+            matches!(m.estimate(&white, &ctx), Err(AnalysisError::Saturated)),
+            "{name}"
+        );
+        assert!(
+            matches!(m.estimate(&edge, &ctx), Err(AnalysisError::TouchesBorder)),
+            "{name}"
+        );
+    }
+    let disc = ellipse_image(128, 128, 64.0, 64.0, 30.0, 30.0, 0.0, 200.0);
+    assert!(matches!(
+        method("cls").estimate(&disc, &Context::default()),
+        Err(AnalysisError::MissingLighting)
+    ));
+}
