@@ -76,9 +76,9 @@ impl Body {
             },
             center_of_mass: props.centroid,
             bounding_radius,
-            // Float error of a hit point grows with the coordinates' magnitude; stay well above it
-            // yet far below any surface detail.
-            ray_epsilon: (extent * 2e-6).max(bounding_radius * 1e-6) as f32,
+            // A hit point rebuilt from barycentrics is good to a few f32 ulps of the coordinates'
+            // magnitude (~1e-7 relative): offset well above that, far below any surface detail.
+            ray_epsilon: (extent * 1e-5).max(bounding_radius * 1e-6) as f32,
         }
     }
 
@@ -121,7 +121,7 @@ impl Body {
                 };
                 Some(SurfaceHit {
                     t: hit.t,
-                    position: origin + hit.t * dir,
+                    position: hit.position,
                     geometric_normal: ng,
                     shading_normal,
                 })

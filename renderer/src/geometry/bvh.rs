@@ -32,6 +32,9 @@ pub struct TriangleHit {
     pub b1: f32,
     /// Barycentric weight of the face's third vertex.
     pub b2: f32,
+    /// The hit point, rebuilt from the barycentrics on the triangle (far more accurate than
+    /// `origin + t·dir` when the ray comes from far away).
+    pub position: Vec3A,
 }
 
 /// A BVH over a mesh's triangles, answering closest-hit and occlusion queries.
@@ -90,27 +93,36 @@ impl MeshBvh {
 
     /// The closest hit along `origin + t·dir`, `tmin < t < tmax` (`dir` need not be unit).
     #[inline]
-    pub fn closest_hit(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> Option<TriangleHit> {
+    pub fn closest_hit(
+        &self,
+        origin: Vec3A,
+        dir: Vec3A,
+        tmin: f32,
+        tmax: f32,
+    ) -> Option<TriangleHit> {
         let ray = Ray::new(origin, dir, tmin, tmax);
         let mut hit = RayHit::none();
         let mut bary = (0.0f32, 0.0f32);
         let mut best_slot = u32::MAX;
         let tris = &self.triangles;
-        self.bvh.ray_traverse(ray, &mut hit, |r, slot| {
-            match intersect(&tris[slot], r) {
+        self.bvh
+            .ray_traverse(ray, &mut hit, |r, slot| match intersect(&tris[slot], r) {
                 Some((t, b1, b2)) if t < r.tmax => {
                     bary = (b1, b2);
                     best_slot = slot as u32;
                     t
                 }
                 _ => f32::INFINITY,
+            });
+        (best_slot != u32::MAX && hit.t < tmax).then(|| {
+            let tri = &tris[best_slot as usize];
+            TriangleHit {
+                t: hit.t,
+                face: self.face_of[best_slot as usize],
+                b1: bary.0,
+                b2: bary.1,
+                position: tri.v0 + bary.0 * tri.e1 + bary.1 * tri.e2,
             }
-        });
-        (best_slot != u32::MAX && hit.t < tmax).then(|| TriangleHit {
-            t: hit.t,
-            face: self.face_of[best_slot as usize],
-            b1: bary.0,
-            b2: bary.1,
         })
     }
 
@@ -170,7 +182,11 @@ mod tests {
             let hit = bvh
                 .closest_hit(origin, dir, 0.0, f32::INFINITY)
                 .expect("a ray through the centre hits");
-            assert!((hit.t - (origin.length() - 1.0)).abs() < 2e-3, "t = {}", hit.t);
+            assert!(
+                (hit.t - (origin.length() - 1.0)).abs() < 2e-3,
+                "t = {}",
+                hit.t
+            );
             let [p0, p1, p2] = mesh.triangle(hit.face as usize).map(to_f32);
             let p = p0 + hit.b1 * (p1 - p0) + hit.b2 * (p2 - p0);
             assert!((p - (origin + hit.t * dir)).length() < 1e-5);

@@ -108,7 +108,10 @@ impl TriMesh {
             })
             .collect();
         if faces.is_empty() {
-            return Err(RenderError::mesh(origin, "mesh has no (non-degenerate) faces"));
+            return Err(RenderError::mesh(
+                origin,
+                "mesh has no (non-degenerate) faces",
+            ));
         }
         let mesh = TriMesh { vertices, faces };
         let mut report = mesh.edge_report();
@@ -385,7 +388,11 @@ fn subexpressions(w0: f64, w1: f64, w2: f64) -> Subexpressions {
         f1,
         f2,
         f3,
-        g: [f2 + w0 * (f1 + w0), f2 + w1 * (f1 + w1), f2 + w2 * (f1 + w2)],
+        g: [
+            f2 + w0 * (f1 + w0),
+            f2 + w1 * (f1 + w1),
+            f2 + w2 * (f1 + w2),
+        ],
     }
 }
 
@@ -401,7 +408,9 @@ mod tests {
                 if z == 1 { hi.z } else { lo.z },
             )
         };
-        let vertices = (0..8).map(|i| v(i & 1, (i >> 1) & 1, (i >> 2) & 1)).collect();
+        let vertices = (0..8)
+            .map(|i| v(i & 1, (i >> 1) & 1, (i >> 2) & 1))
+            .collect();
         // Each quad listed counter-clockwise seen from outside.
         let quads = [
             [0, 2, 3, 1], // z = lo

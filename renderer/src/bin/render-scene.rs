@@ -1,0 +1,107 @@
+//! `render-scene SCENE.toml... [--out DIR] [--spp N] [--threads N] [--quiet]`
+//!
+//! Renders every scene given into `DIR/NAME.exr`, `DIR/NAME.png` and `DIR/NAME.json`, with a
+//! progress bar per image and one summary line per image. A scene that fails is reported and
+//! the others still render; the exit status is non-zero if any failed.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use renderer::render::{RenderOptions, render_world};
+use renderer::scene::SceneSpec;
+use renderer::world::World;
+
+#[derive(Parser, Debug)]
+#[command(
+    version,
+    about = "Render small-body scenes with shapecube's path tracer"
+)]
+struct Args {
+    /// Scene files (TOML).
+    #[arg(required = true)]
+    scenes: Vec<PathBuf>,
+    /// Output directory.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// Samples per pixel, overriding every scene's `render.spp`.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_048_576))]
+    spp: Option<u32>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    threads: Option<u32>,
+    /// No progress bars.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    if let Some(n) = args.threads
+        && let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n as usize)
+            .build_global()
+    {
+        eprintln!("error: cannot start {n} threads: {e}");
+        return ExitCode::FAILURE;
+    }
+    let mut failures = 0;
+    for scene in &args.scenes {
+        if let Err(e) = render_one(scene, &args) {
+            failures += 1;
+            eprintln!("error: {e:#}");
+        }
+    }
+    if failures > 0 {
+        eprintln!("{failures} of {} scene(s) failed", args.scenes.len());
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+fn render_one(path: &PathBuf, args: &Args) -> Result<()> {
+    let spec = SceneSpec::load(path)?;
+    let world = World::new(spec).with_context(|| format!("preparing {}", path.display()))?;
+    let pixels = world.camera.width as u64 * world.camera.height as u64;
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(pixels);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{prefix:>24} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
+        );
+        b.set_prefix(world.spec.name.clone());
+        b
+    };
+    let options = RenderOptions {
+        out_dir: args.out.clone(),
+        spp: args.spp,
+        model_metadata: None,
+    };
+    let summary = render_world(&world, &options, &|n| bar.inc(n))
+        .with_context(|| format!("rendering {}", path.display()))?;
+    bar.finish_and_clear();
+    for w in &summary.warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+    println!(
+        "{}: {:.2} s, {}×{} px, {} spp, {:.1} Mrays ({:.2} Mrays/s), {} bounce(s) -> {}",
+        summary.name,
+        summary.seconds,
+        world.camera.width,
+        world.camera.height,
+        summary.spp,
+        summary.rays.total() as f64 / 1e6,
+        summary.mrays_per_second(),
+        world.spec.render.max_bounces,
+        summary.files[0].with_extension("{exr,png,json}").display()
+    );
+    Ok(())
+}

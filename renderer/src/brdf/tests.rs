@@ -1,0 +1,354 @@
+//! BRDF checks shared by every model: reciprocity, energy conservation (white furnace),
+//! agreement of `sample` with `pdf` (a chi-square test after pbrt-v4's `bsdfs_test.cpp`).
+
+use std::f32::consts::PI;
+
+use glam::{Vec2, Vec3A};
+
+use super::*;
+use crate::sampling::cmj;
+
+fn models() -> Vec<(&'static str, Box<dyn Brdf>)> {
+    vec![
+        ("lambert", Box::new(Lambert::new(1.0))),
+        ("lommel_seeliger", Box::new(LommelSeeliger::new(1.0))),
+        ("mcewen", Box::new(McEwen::new(1.0))),
+        (
+            "principled rough",
+            Box::new(Principled::new(1.0, 0.5, 0.0, 0.5)),
+        ),
+        (
+            "principled smooth",
+            Box::new(Principled::new(0.8, 0.15, 0.0, 1.0)),
+        ),
+        (
+            "principled metal",
+            Box::new(Principled::new(0.9, 0.3, 1.0, 0.5)),
+        ),
+    ]
+}
+
+fn dir(theta: f32, phi: f32) -> Vec3A {
+    Vec3A::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
+}
+
+/// Uniform hemisphere grid integration of a function of `wi`.
+fn integrate_hemisphere(f: impl Fn(Vec3A) -> f64) -> f64 {
+    let (nt, np) = (400usize, 800usize);
+    let mut sum = 0.0;
+    for i in 0..nt {
+        // Integrate in μ = cos θ (uniform), so dω = dμ dφ.
+        let mu = (i as f64 + 0.5) / nt as f64;
+        let theta = mu.acos() as f32;
+        for j in 0..np {
+            let phi = 2.0 * PI * (j as f32 + 0.5) / np as f32;
+            sum += f(dir(theta, phi));
+        }
+    }
+    sum * 2.0 * std::f64::consts::PI / (nt * np) as f64
+}
+
+#[test]
+fn every_model_is_reciprocal() {
+    for (name, b) in models() {
+        for k in 0..200u32 {
+            let u = cmj(k, 200, 1);
+            let v = cmj(k, 200, 2);
+            let a = dir(u.x * 1.5, u.y * 2.0 * PI);
+            let c = dir(v.x * 1.5, v.y * 2.0 * PI);
+            let (f1, f2) = (b.eval(a, c), b.eval(c, a));
+            assert!(
+                (f1 - f2).abs() <= 1e-5 * f1.abs().max(1e-3),
+                "{name}: {f1} vs {f2}"
+            );
+        }
+    }
+}
+
+#[test]
+fn directional_albedo_is_at_most_one() {
+    // White furnace: ∫ f_r(wo, wi) cos θi dωi ≤ 1. Two models are not energy-conserving at
+    // albedo 1 by their definition, and are held to their known excess instead:
+    // - Burley's diffuse has a retro-reflection boost toward grazing angles and the specular
+    //   lobe is added on top of it, so a dielectric reflects more than it receives at grazing
+    //   view: measured 1.043 at normal view and 1.186 at θo = 1.5 for base_color = 1, 1.084 for
+    //   0.9 (the same model as Blender ≤ 3.x and Mitsuba's `principled`). The metallic lobe
+    //   alone conserves energy. Bounds are those maxima plus a margin of 0.01.
+    // - McEwen's lunar-Lambert term 2β/(μ0+μ) reflects 1.085ρ at normal view, more at grazing.
+    let bounded: Vec<(&str, Box<dyn Brdf>, f64)> = vec![
+        ("lambert", Box::new(Lambert::new(1.0)), 1.0),
+        ("lommel_seeliger", Box::new(LommelSeeliger::new(1.0)), 1.0),
+        (
+            "principled base 0.9",
+            Box::new(Principled::new(0.9, 0.5, 0.0, 0.5)),
+            1.095,
+        ),
+        (
+            "principled base 0.9 smooth",
+            Box::new(Principled::new(0.9, 0.1, 0.0, 1.0)),
+            1.09,
+        ),
+        (
+            "principled metal",
+            Box::new(Principled::new(1.0, 0.3, 1.0, 0.5)),
+            1.0,
+        ),
+        (
+            "principled base 1",
+            Box::new(Principled::new(1.0, 0.5, 0.0, 0.5)),
+            1.196,
+        ),
+        ("mcewen", Box::new(McEwen::new(1.0)), 2.0),
+    ];
+    for (name, b, bound) in bounded {
+        for &theta_o in &[0.0f32, 0.5, 1.0, 1.3, 1.5] {
+            let wo = dir(theta_o, 0.3);
+            let albedo = integrate_hemisphere(|wi| b.eval(wo, wi) as f64 * wi.z as f64);
+            println!("{name} θo={theta_o}: directional albedo {albedo:.4}");
+            assert!(
+                albedo <= bound + 2e-3,
+                "{name} at θo = {theta_o}: {albedo} > {bound}"
+            );
+            assert!(albedo > 0.05, "{name} at θo = {theta_o}: {albedo}");
+            if name == "mcewen" && theta_o == 0.0 {
+                assert!(
+                    (albedo - 1.0853).abs() < 1e-3,
+                    "mcewen at normal view: {albedo}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn lambert_albedo_is_exact_and_lommel_seeliger_matches_its_integral() {
+    let wo = dir(0.0, 0.0);
+    let a = integrate_hemisphere(|wi| Lambert::new(0.7).eval(wo, wi) as f64 * wi.z as f64);
+    assert!((a - 0.7).abs() < 1e-4, "{a}");
+    // ∫ ϖ μ0 / (4π (μ0 + 1)) dω = (ϖ/2)(1 − ln 2) at normal view.
+    let ls = integrate_hemisphere(|wi| LommelSeeliger::new(1.0).eval(wo, wi) as f64 * wi.z as f64);
+    assert!((ls - 0.5 * (1.0 - 2f64.ln())).abs() < 1e-4, "{ls}");
+}
+
+#[test]
+fn pdf_integrates_to_one_and_matches_sample_weights() {
+    for (name, b) in models() {
+        for &theta_o in &[0.2f32, 0.9, 1.4] {
+            let wo = dir(theta_o, 1.0);
+            // Specular samples reflected below the horizon are rejected, so the pdf over the
+            // upper hemisphere integrates to the fraction of accepted samples.
+            let total = integrate_hemisphere(|wi| b.pdf(wo, wi) as f64);
+            let n = 1 << 16;
+            let accepted = (0..n)
+                .filter(|&k| b.sample(wo, cmj(k, n, 77)).is_some())
+                .count();
+            let fraction = accepted as f64 / n as f64;
+            assert!(total <= 1.0 + 2e-3, "{name} θo={theta_o}: ∫pdf = {total}");
+            assert!(
+                (total - fraction).abs() < 5e-3,
+                "{name} θo={theta_o}: ∫pdf = {total}, accepted {fraction}"
+            );
+            // The estimator's mean, Σ f cos / pdf / N, converges to the directional albedo.
+            let mut est = 0.0f64;
+            for k in 0..n {
+                if let Some(wi) = b.sample(wo, cmj(k, n, 77)) {
+                    let p = b.pdf(wo, wi);
+                    assert!(p > 0.0, "{name}: sampled a direction of zero density");
+                    est += (b.eval(wo, wi) * wi.z / p) as f64;
+                }
+            }
+            est /= n as f64;
+            let exact = integrate_hemisphere(|wi| b.eval(wo, wi) as f64 * wi.z as f64);
+            assert!(
+                (est - exact).abs() < 0.01 * exact + 1e-3,
+                "{name} θo={theta_o}: {est} vs {exact}"
+            );
+        }
+    }
+}
+
+/// Regularised lower incomplete gamma P(a, x), by series (x < a + 1) or continued fraction.
+fn gamma_p(a: f64, x: f64) -> f64 {
+    let ln_gamma_a = ln_gamma(a);
+    if x < a + 1.0 {
+        let (mut sum, mut term, mut ap) = (1.0 / a, 1.0 / a, a);
+        for _ in 0..1000 {
+            ap += 1.0;
+            term *= x / ap;
+            sum += term;
+            if term.abs() < sum.abs() * 1e-15 {
+                break;
+            }
+        }
+        sum * (-x + a * x.ln() - ln_gamma_a).exp()
+    } else {
+        // Lentz's continued fraction for Q.
+        let tiny = 1e-300;
+        let mut b = x + 1.0 - a;
+        let mut c = 1.0 / tiny;
+        let mut d = 1.0 / b;
+        let mut h = d;
+        for i in 1..1000 {
+            let an = -(i as f64) * (i as f64 - a);
+            b += 2.0;
+            d = an * d + b;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = b + an / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            let del = d * c;
+            h *= del;
+            if (del - 1.0).abs() < 1e-15 {
+                break;
+            }
+        }
+        1.0 - (-x + a * x.ln() - ln_gamma_a).exp() * h
+    }
+}
+
+fn ln_gamma(x: f64) -> f64 {
+    // Lanczos approximation (g = 7, n = 9).
+    const C: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    let x = x - 1.0;
+    let mut a = C[0];
+    let t = x + 7.5;
+    for (i, &c) in C.iter().enumerate().skip(1) {
+        a += c / (x + i as f64);
+    }
+    0.5 * (2.0 * std::f64::consts::PI).ln() + (x + 0.5) * t.ln() - t + a.ln()
+}
+
+#[test]
+fn chi_square_checks_sampling_against_pdf() {
+    // As pbrt-v4: bin sampled directions on a (cos θ, φ) grid, integrate the pdf over each
+    // bin, pool bins with fewer than 5 expected samples, and require p > 1 % (with a
+    // Šidák-style correction over the cases tested).
+    let (nt, np) = (16usize, 32usize);
+    let samples = 200_000u32;
+    let cases: Vec<(String, Box<dyn Brdf>, Vec3A)> = models()
+        .into_iter()
+        .flat_map(|(name, _)| [0.3f32, 1.2].into_iter().map(move |t| (name, t)))
+        .map(|(name, t)| {
+            let b = models().into_iter().find(|m| m.0 == name).unwrap().1;
+            (format!("{name} θo={t}"), b, dir(t, 0.7))
+        })
+        .collect();
+    let significance = 1.0 - (1.0 - 0.01f64).powf(1.0 / cases.len() as f64);
+    for (name, b, wo) in cases {
+        let mut observed = vec![0f64; nt * np];
+        let mut rng = 0x1234_5678_9abc_def0u64;
+        for _ in 0..samples {
+            rng = crate::sampling::mix64(rng);
+            let u = Vec2::new(
+                (rng >> 40) as f32 / (1u64 << 24) as f32,
+                (rng & 0xff_ffff) as f32 / (1u64 << 24) as f32,
+            );
+            if let Some(wi) = b.sample(wo, u) {
+                let it = ((wi.z.clamp(0.0, 0.999_999)) * nt as f32) as usize;
+                let phi = wi.y.atan2(wi.x).rem_euclid(2.0 * PI);
+                let ip = ((phi / (2.0 * PI)) * np as f32).min(np as f32 - 1.0) as usize;
+                observed[it * np + ip] += 1.0;
+            }
+        }
+        let mut expected = vec![0f64; nt * np];
+        let sub = 12;
+        for it in 0..nt {
+            for ip in 0..np {
+                let mut acc = 0.0;
+                for a in 0..sub {
+                    for c in 0..sub {
+                        let mu = (it as f64 + (a as f64 + 0.5) / sub as f64) / nt as f64;
+                        let phi = 2.0
+                            * std::f64::consts::PI
+                            * (ip as f64 + (c as f64 + 0.5) / sub as f64)
+                            / np as f64;
+                        acc += b.pdf(wo, dir(mu.acos() as f32, phi as f32)) as f64;
+                    }
+                }
+                let bin_area = 2.0 * std::f64::consts::PI / (nt * np) as f64;
+                expected[it * np + ip] = acc / (sub * sub) as f64 * bin_area * samples as f64;
+            }
+        }
+        let mut order: Vec<usize> = (0..nt * np).collect();
+        order.sort_by(|&a, &c| expected[a].partial_cmp(&expected[c]).unwrap());
+        let (mut chsq, mut dof, mut pooled_e, mut pooled_o) = (0.0, 0i64, 0.0, 0.0);
+        for k in order {
+            if expected[k] == 0.0 {
+                assert!(
+                    observed[k] < 1e-9 * samples as f64 + 1.0,
+                    "{name}: samples where pdf = 0"
+                );
+            } else if expected[k] < 5.0 {
+                pooled_e += expected[k];
+                pooled_o += observed[k];
+            } else if pooled_e > 0.0 && pooled_e < 5.0 {
+                // Fold the small pool into this bin.
+                let (e, o) = (expected[k] + pooled_e, observed[k] + pooled_o);
+                chsq += (o - e).powi(2) / e;
+                dof += 1;
+                pooled_e = 0.0;
+                pooled_o = 0.0;
+            } else {
+                chsq += (observed[k] - expected[k]).powi(2) / expected[k];
+                dof += 1;
+            }
+        }
+        if pooled_e >= 5.0 {
+            chsq += (pooled_o - pooled_e).powi(2) / pooled_e;
+            dof += 1;
+        }
+        dof -= 1;
+        let p_value = 1.0 - gamma_p(dof as f64 / 2.0, chsq / 2.0);
+        println!("{name}: χ² = {chsq:.1}, dof = {dof}, p = {p_value:.3}");
+        assert!(
+            p_value > significance,
+            "{name}: χ² = {chsq:.1} with {dof} dof, p = {p_value:.2e}"
+        );
+    }
+}
+
+#[test]
+fn chi_square_detects_a_wrong_pdf() {
+    // The test must be able to fail: cosine sampling checked against a uniform pdf.
+    struct Wrong;
+    impl Brdf for Wrong {
+        fn eval(&self, _: Vec3A, _: Vec3A) -> f32 {
+            0.3
+        }
+        fn pdf(&self, _: Vec3A, _: Vec3A) -> f32 {
+            1.0 / (2.0 * PI)
+        }
+    }
+    let b = Wrong;
+    let wo = dir(0.3, 0.0);
+    let total = integrate_hemisphere(|wi| b.pdf(wo, wi) as f64);
+    assert!((total - 1.0).abs() < 1e-3);
+    let mut observed = [0f64; 8];
+    for k in 0..80_000u32 {
+        let wi = b.sample(wo, cmj(k, 80_000, 5)).unwrap();
+        observed[(wi.z * 8.0).min(7.999) as usize] += 1.0;
+    }
+    let chsq: f64 = observed
+        .iter()
+        .map(|o| (o - 10_000.0).powi(2) / 10_000.0)
+        .sum();
+    assert!(1.0 - gamma_p(3.5, chsq / 2.0) < 1e-6);
+}
