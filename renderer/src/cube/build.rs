@@ -198,6 +198,9 @@ pub struct CubeReport {
     pub reused: usize,
     /// Wall-clock seconds of this run.
     pub seconds: f64,
+    /// Fingerprint of what the contact sheet shows (models and tile size), if one was written;
+    /// a resumed run with nothing to build keeps a sheet with the same fingerprint.
+    pub contact_sheet_hash: Option<String>,
     /// Aggregate quality.
     pub summary: Summary,
     /// Every model, in plan order (bases first).
@@ -508,6 +511,13 @@ fn build_model(
     Ok((record, views))
 }
 
+/// The contact-sheet fingerprint recorded in an earlier `cube.json`, if any.
+fn previous_sheet_hash(path: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v.get("contact_sheet_hash")?.as_str().map(str::to_owned)
+}
+
 fn range(values: impl Iterator<Item = f64>) -> [f64; 2] {
     values.fold([f64::NAN, f64::NAN], |[lo, hi], v| [lo.min(v), hi.max(v)])
 }
@@ -641,7 +651,15 @@ pub fn build_cube(
         .into_iter()
         .map(|r| r.expect("all models"))
         .collect();
-    if let Some(t) = tile {
+    let sheet_hash = tile.map(|t| {
+        let joined: String = records.iter().map(|r| r.recipe_hash.as_str()).collect();
+        fnv64(format!("{joined}/{t}").as_bytes())
+    });
+    let sheet_path = out.join("contact_sheet.png");
+    let sheet_current = todo.is_empty()
+        && sheet_path.is_file()
+        && previous_sheet_hash(&out.join("cube.json")) == sheet_hash;
+    if let (Some(t), false) = (tile, sheet_current) {
         progress(Progress::Stage("contact sheet"));
         let missing: Vec<usize> = (0..models.len()).filter(|&k| views[k].is_none()).collect();
         let rendered: Vec<(usize, Views)> = missing
@@ -661,7 +679,7 @@ pub fn build_cube(
             .iter()
             .map(|&k| (models[k].stem(), views[k].take().expect("rendered")))
             .collect();
-        write_contact_sheet(&out.join("contact_sheet.png"), &sheet, 9)?;
+        write_contact_sheet(&sheet_path, &sheet, 9)?;
     }
     let report = CubeReport {
         name: spec.name.clone(),
@@ -669,6 +687,7 @@ pub fn build_cube(
         built: todo.len(),
         reused: models.len() - todo.len(),
         seconds: t0.elapsed().as_secs_f64(),
+        contact_sheet_hash: sheet_hash,
         summary: summarise(&records, analog),
         models: records,
     };

@@ -47,7 +47,7 @@ pub fn convex_hull(points: &[DVec3]) -> Option<TriMesh> {
         |(lo, hi), p| (lo.min(*p), hi.max(*p)),
     );
     let extent = (hi - lo).max_element();
-    if !(extent > 0.0) || !extent.is_finite() {
+    if !extent.is_finite() || extent <= 0.0 {
         return None;
     }
     let eps = 1e-9 * extent;
@@ -138,13 +138,13 @@ pub fn convex_hull(points: &[DVec3]) -> Option<TriMesh> {
             k += 1;
             let v = faces[f].v;
             for j in 0..3 {
-                if let Some(&g) = edges.get(&(v[(j + 1) % 3], v[j])) {
-                    if let std::collections::hash_map::Entry::Vacant(slot) = seen.entry(g) {
-                        let vis = faces[g].height(e) > eps;
-                        slot.insert(vis);
-                        if vis {
-                            visible.push(g);
-                        }
+                if let Some(&g) = edges.get(&(v[(j + 1) % 3], v[j]))
+                    && let std::collections::hash_map::Entry::Vacant(slot) = seen.entry(g)
+                {
+                    let vis = faces[g].height(e) > eps;
+                    slot.insert(vis);
+                    if vis {
+                        visible.push(g);
                     }
                 }
             }

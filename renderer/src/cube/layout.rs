@@ -62,7 +62,7 @@ pub fn plan(spec: &CubeSpec) -> Result<Vec<ModelPlan>, String> {
         }
         for &w in &spec.weights {
             let mut c = [0u8; 3];
-            for k in 0..3 {
+            for (k, ck) in c.iter_mut().enumerate() {
                 let a = line.from[k] as f64;
                 let b = line.to[k] as f64;
                 let x = a + (1.0 - w) * (b - a);
@@ -74,7 +74,7 @@ pub fn plan(spec: &CubeSpec) -> Result<Vec<ModelPlan>, String> {
                         line.to
                     ));
                 }
-                c[k] = x.round() as u8;
+                *ck = x.round() as u8;
             }
             out.push(ModelPlan {
                 coords: c,

@@ -17,7 +17,7 @@
 //! apart. [`relax_stretched`] detects faces stretched far beyond their size on S1 and smooths the
 //! displacement field `P − S1` there with a few Laplacian steps.
 
-use glam::{DVec3, Vec3A};
+use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::closest::ClosestPoint;
@@ -121,7 +121,7 @@ impl Target {
     /// hit, so the point lies on S2 to double precision.
     pub fn radial(&self, p: DVec3) -> Option<DVec3> {
         let len = p.length();
-        if !(len > 1e-12 * self.radius.max(1e-300)) {
+        if len.is_nan() || len <= 1e-12 * self.radius.max(1e-300) {
             return None;
         }
         let u = p / len;
@@ -137,8 +137,7 @@ impl Target {
             .iter()
             .find_map(|&s| {
                 let o2 = o + s * (1e-6 * self.radius);
-                self.bvh
-                    .closest_hit(to_f32(o2), Vec3A::from(to_f32(d)), 0.0, far as f32)
+                self.bvh.closest_hit(to_f32(o2), to_f32(d), 0.0, far as f32)
             })?;
         let [a, b, c] = self.mesh.triangle(hit.face as usize);
         let n = (b - a).cross(c - a);

@@ -49,17 +49,15 @@ pub fn symmetric_eigen(m: DMat3) -> (DVec3, DMat3) {
             let c = 1.0 / (t * t + 1.0).sqrt();
             let s = t * c;
             // A ← Jᵀ A J with J the rotation in the (p, q) plane.
-            for k in 0..3 {
-                let akp = a[k][p];
-                let akq = a[k][q];
-                a[k][p] = c * akp - s * akq;
-                a[k][q] = s * akp + c * akq;
+            for row in &mut a {
+                let (akp, akq) = (row[p], row[q]);
+                row[p] = c * akp - s * akq;
+                row[q] = s * akp + c * akq;
             }
+            let (ap, aq) = (a[p], a[q]);
             for k in 0..3 {
-                let apk = a[p][k];
-                let aqk = a[q][k];
-                a[p][k] = c * apk - s * aqk;
-                a[q][k] = s * apk + c * aqk;
+                a[p][k] = c * ap[k] - s * aq[k];
+                a[q][k] = s * ap[k] + c * aq[k];
             }
             for row in &mut v {
                 let vp = row[p];
@@ -102,7 +100,7 @@ pub fn normalise(
     origin: &Path,
 ) -> Result<(TriMesh, Normalisation)> {
     let props = mesh.mass_properties();
-    if !(props.volume > 0.0) || !props.volume.is_finite() {
+    if !props.volume.is_finite() || props.volume <= 0.0 {
         return Err(RenderError::mesh(
             origin,
             format!(

@@ -240,7 +240,7 @@ impl CubeSpec {
         if !(self.normalisation.radius > 0.0 && self.normalisation.radius.is_finite()) {
             return bad("normalisation.radius", "must be positive".into());
         }
-        if !(self.morph.stretch_limit >= 0.0) {
+        if self.morph.stretch_limit.is_nan() || self.morph.stretch_limit < 0.0 {
             return bad("morph.stretch_limit", "must be ≥ 0 (0 disables)".into());
         }
         if self.contact_sheet.tile_px < 16 || self.contact_sheet.tile_px > 1024 {
