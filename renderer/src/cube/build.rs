@@ -16,7 +16,7 @@ use super::analogs::{self, Analog};
 use super::closest::ClosestPoint;
 use super::detail::apply_detail;
 use super::layout::{ModelKind, ModelPlan, plan};
-use super::measures::{ShapeMeasures, measure, one_sided_hausdorff};
+use super::measures::{ShapeMeasures, measure, one_sided_hausdorff, one_sided_hausdorff_bounded};
 use super::morph::{MorphStats, Target, morph, refine};
 use super::normalise::{Normalisation, normalise};
 use super::sheet::{Views, render_views, write_contact_sheet};
@@ -431,11 +431,21 @@ fn build_model(
             let v2 = p2.target.mesh.mass_properties().volume;
             let v_interp = w * v1 + (1.0 - w) * v2;
             let cp = ClosestPoint::build(&raw);
-            let h = |t: &Target| {
-                one_sided_hausdorff(&raw, t.closest()).max(one_sided_hausdorff(&t.mesh, &cp))
+            // Vertex i of the morph comes from vertex i of (refined) S1, and refinement keeps
+            // S1's own vertices first: those pairs bound the distances to S1 and from S1's
+            // vertices to the morph, which speeds up the exact Hausdorff search.
+            let gap = |i: usize| raw.vertices[i].distance(s1_mesh.vertices[i]);
+            let h1 = || {
+                one_sided_hausdorff_bounded(&raw.vertices, p1.target.closest(), gap).max(
+                    one_sided_hausdorff_bounded(&p1.target.mesh.vertices, &cp, gap),
+                ) / ns.radius
+            };
+            let h2 = || {
+                one_sided_hausdorff(&raw, p2.target.closest())
+                    .max(one_sided_hausdorff(&p2.target.mesh, &cp))
                     / ns.radius
             };
-            let (h1, h2) = rayon::join(|| h(&p1.target), || h(&p2.target));
+            let (h1, h2) = rayon::join(h1, h2);
             let (mesh, _) = normalise(&raw, ns.radius, ns.align_principal_axes, &origin)?;
             let quality = Quality {
                 closed: false,

@@ -111,6 +111,25 @@ impl ClosestPoint {
 
     /// The surface point nearest to `p` if it is closer than `max_distance`.
     pub fn query_within(&self, p: DVec3, max_distance: f64) -> Option<Nearest> {
+        self.search(p, max_distance, 0.0)
+    }
+
+    /// The distance from `p` to the surface if it exceeds `threshold` (searching no farther
+    /// than `max_distance`), `None` as soon as a surface point within `threshold` is found.
+    /// This answers "can `p` raise a running maximum?" far faster than a full query.
+    pub fn distance_if_beyond(&self, p: DVec3, threshold: f64, max_distance: f64) -> Option<f64> {
+        match self.search(p, max_distance, threshold) {
+            Some(n) if n.distance > threshold => Some(n.distance),
+            Some(_) => None,
+            // Nothing nearer than `max_distance`: the distance is at least that.
+            None => (max_distance > threshold && max_distance.is_finite()).then_some(max_distance),
+        }
+    }
+
+    /// Nearest-point search within `max_distance`, stopping early once a point within
+    /// `good_enough` is found.
+    fn search(&self, p: DVec3, max_distance: f64, good_enough: f64) -> Option<Nearest> {
+        let stop_d2 = good_enough * good_enough;
         let mut best_d2 = max_distance * max_distance;
         let mut best: Option<(DVec3, u32)> = None;
         let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
@@ -129,6 +148,9 @@ impl ClosestPoint {
                         best_d2 = dd;
                         best = Some((q, self.face_of[k as usize]));
                     }
+                }
+                if best_d2 <= stop_d2 {
+                    break;
                 }
             } else {
                 let l = node.start;
@@ -224,6 +246,11 @@ mod tests {
             assert!((q.point.distance(p) - q.distance).abs() < 1e-12);
         }
         assert!(cp.query_within(DVec3::new(5.0, 0.0, 0.0), 1.0).is_none());
+        let far = DVec3::new(3.0, 0.0, 0.0);
+        let d = cp.query(far).distance;
+        assert_eq!(cp.distance_if_beyond(far, d - 0.01, f64::INFINITY), Some(d));
+        assert_eq!(cp.distance_if_beyond(far, d + 0.01, f64::INFINITY), None);
+        assert_eq!(cp.distance_if_beyond(far, 0.5, 1.0), Some(1.0));
     }
 
     #[test]

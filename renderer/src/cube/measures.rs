@@ -107,11 +107,43 @@ pub fn measure(mesh: &TriMesh) -> ShapeMeasures {
 /// One-sided vertex-sampled Hausdorff distance: the largest distance from a vertex of `from`
 /// to the surface indexed by `to`.
 pub fn one_sided_hausdorff(from: &TriMesh, to: &ClosestPoint) -> f64 {
-    from.vertices
-        .par_iter()
-        .with_min_len(2048)
-        .map(|&p| to.query(p).distance)
-        .reduce(|| 0.0, f64::max)
+    one_sided_hausdorff_bounded(&from.vertices, to, |_| f64::INFINITY)
+}
+
+/// [`one_sided_hausdorff`] over `points`, given for each point an upper bound of its distance
+/// to the surface (e.g. the distance to a known surface point; `INFINITY` when none is known).
+///
+/// Exact, but fast: a running maximum is shared between threads, a point whose bound does not
+/// exceed it is skipped, and a search stops as soon as it finds a surface point within it.
+pub fn one_sided_hausdorff_bounded(
+    points: &[DVec3],
+    to: &ClosestPoint,
+    bound: impl Fn(usize) -> f64 + Sync,
+) -> f64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    // Non-negative f64 compare like their bit patterns as u64.
+    let running = AtomicU64::new(0f64.to_bits());
+    (0..points.len())
+        .into_par_iter()
+        .with_min_len(1024)
+        .for_each(|i| {
+            let current = f64::from_bits(running.load(Ordering::Relaxed));
+            let b = bound(i);
+            if b <= current {
+                return;
+            }
+            // Search a hair beyond the bound so a point exactly at it is still found.
+            let reach = if b.is_finite() {
+                b * (1.0 + 1e-12) + 1e-300
+            } else {
+                b
+            };
+            if let Some(d) = to.distance_if_beyond(points[i], current, reach) {
+                let d = d.min(b);
+                running.fetch_max(d.to_bits(), Ordering::Relaxed);
+            }
+        });
+    f64::from_bits(running.load(Ordering::Relaxed))
 }
 
 /// Symmetric vertex-sampled Hausdorff distance between two meshes, given their closest-point
@@ -152,5 +184,16 @@ mod tests {
         let h = hausdorff(&s, &cs, &d, &cd);
         assert!((h - 0.3).abs() < 0.01, "{h}");
         assert_eq!(hausdorff(&s, &cs, &s, &cs), 0.0);
+        // The bounded form gives the same answer, whatever valid bounds it is given.
+        let exact: f64 = d
+            .vertices
+            .iter()
+            .map(|&p| cs.query(p).distance)
+            .fold(0.0, f64::max);
+        assert_eq!(one_sided_hausdorff(&d, &cs), exact);
+        let bounded = one_sided_hausdorff_bounded(&d.vertices, &cs, |i| {
+            d.vertices[i].distance(s.vertices[i])
+        });
+        assert!((bounded - exact).abs() < 1e-12, "{bounded} vs {exact}");
     }
 }
