@@ -17,6 +17,7 @@ pub mod result;
 pub mod segment;
 pub mod sidecar;
 pub mod sphere;
+pub mod synthetic;
 
 pub use error::{AnalysisError, Result};
 pub use image_io::{Image, read_image};

@@ -270,6 +270,55 @@ impl ZeroMean {
     }
 }
 
+/// An image with its summed-area tables, for direct NCC at chosen placements.
+pub struct DirectImage {
+    pub image: Image,
+    sat: SummedArea,
+}
+
+impl DirectImage {
+    pub fn new(image: Image) -> Self {
+        let sat = SummedArea::new(&image);
+        Self { image, sat }
+    }
+
+    /// Equation 4 at one placement (top-left pixel `(x0, y0)`); pixels outside the image read
+    /// as 0. The same value as [`ncc_at`], with the window sums from the summed-area tables.
+    pub fn ncc(&self, t: &ZeroMean, x0: isize, y0: isize) -> f64 {
+        let inside = x0 >= 0
+            && y0 >= 0
+            && x0 as usize + t.width <= self.image.width
+            && y0 as usize + t.height <= self.image.height;
+        if !inside {
+            return ncc_at(&self.image, t, x0, y0, 0.0);
+        }
+        let (x0, y0) = (x0 as usize, y0 as usize);
+        let (s1, s2) = self.sat.window(x0, y0, t.width, t.height);
+        let mut num = 0.0;
+        for b in 0..t.height {
+            let row = &self.image.row(y0 + b)[x0..x0 + t.width];
+            num += dot(row, &t.data[b * t.width..(b + 1) * t.width]);
+        }
+        let k = (t.width * t.height) as f64;
+        score(num, s2 - s1 * s1 / k, s2, t.norm)
+    }
+}
+
+/// `Σ a·b` with four independent accumulators (so that it vectorises).
+#[inline]
+fn dot(a: &[f32], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] as f64 * y[k];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(&x, &y)| x as f64 * y).sum();
+    acc[0] + acc[1] + acc[2] + acc[3] + tail
+}
+
 /// Equation 4 evaluated directly at one placement (top-left pixel `(x0, y0)`, which may lie
 /// partly outside the image: pixels outside read as `outside`).
 pub fn ncc_at(image: &Image, t: &ZeroMean, x0: isize, y0: isize, outside: f32) -> f64 {
@@ -425,6 +474,7 @@ mod tests {
                 .map(|t| PreparedTemplate::new(t, size))
                 .collect();
             let maps = ncc_maps(&prepared, &pts.iter().collect::<Vec<_>>());
+            let direct = DirectImage::new(img.clone());
             for (t, fast) in [&t1, &t2, &t3].iter().zip(&maps) {
                 let slow = ncc_direct(&img, t);
                 assert_eq!((fast.width, fast.height), (slow.width, slow.height));
@@ -435,6 +485,8 @@ mod tests {
                         assert!((f - s).abs() < 1e-6, "({x},{y}): fft {f} vs direct {s}");
                         let d = ncc_at(&img, &zm, x as isize, y as isize, 0.0);
                         assert!((d - s).abs() < 1e-6, "({x},{y}): ncc_at {d} vs {s}");
+                        let w = direct.ncc(&zm, x as isize, y as isize);
+                        assert!((w - s).abs() < 1e-6, "({x},{y}): DirectImage {w} vs {s}");
                     }
                 }
             }

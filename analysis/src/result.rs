@@ -31,17 +31,9 @@ impl MethodResult {
         com_px: Option<[f64; 2]>,
         seconds: f64,
     ) -> Self {
-        let mut r = Self {
-            image: image.to_owned(),
-            method: method.to_owned(),
-            u: None,
-            v: None,
-            radius_px: None,
-            range: None,
-            cee_px: None,
-            error: None,
-            seconds,
-        };
+        let mut r = Self::failed(image, method, "");
+        r.error = None;
+        r.seconds = seconds;
         match outcome {
             Ok(e) => {
                 r.u = Some(e.u);
@@ -53,6 +45,21 @@ impl MethodResult {
             Err(err) => r.error = Some(err.to_string()),
         }
         r
+    }
+
+    /// The record of a method that could not run on the image (unreadable image or sidecar).
+    pub fn failed(image: &str, method: &str, message: &str) -> Self {
+        Self {
+            image: image.to_owned(),
+            method: method.to_owned(),
+            u: None,
+            v: None,
+            radius_px: None,
+            range: None,
+            cee_px: None,
+            error: Some(message.to_owned()),
+            seconds: 0.0,
+        }
     }
 
     /// The CSV header matching [`MethodResult::csv_row`].

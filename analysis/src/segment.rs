@@ -35,11 +35,20 @@ pub fn stats(image: &Image) -> Stats {
     }
     let rim = RIM.min(image.width / 8).min(image.height / 8).max(1);
     let (w, h) = (image.width, image.height);
-    let in_rim = move |k: &usize| {
-        let (x, y) = (k % w, k / w);
-        x < rim || y < rim || x + rim >= w || y + rim >= h
+    let rim_values = || {
+        (0..h).flat_map(move |y| {
+            let row = image.row(y);
+            let (left, right): (&[f32], &[f32]) = if y < rim || y + rim >= h {
+                (row, &[])
+            } else {
+                (
+                    &row[..rim.min(w)],
+                    &row[w.saturating_sub(rim).max(rim.min(w))..],
+                )
+            };
+            left.iter().chain(right).copied()
+        })
     };
-    let rim_values = || (0..w * h).filter(in_rim).map(|k| image.data[k]);
     let median = quantile_lower_edge(rim_values(), min, max, 0.5);
     let dev_max = (max - median).max(median - min);
     let mad = if dev_max > 0.0 {

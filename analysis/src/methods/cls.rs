@@ -23,7 +23,7 @@ use crate::error::{AnalysisError, Result};
 use crate::image_io::Image;
 use crate::lighting::Lighting;
 use crate::ncc::{
-    PreparedImage, PreparedTemplate, ZeroMean, ncc_at, ncc_maps, parabola_vertex, refine_peak,
+    DirectImage, PreparedImage, PreparedTemplate, ZeroMean, ncc_maps, parabola_vertex, refine_peak,
 };
 use crate::segment::{BBox, detect, otsu_threshold};
 use crate::sphere::lambert_sphere;
@@ -145,37 +145,38 @@ impl Method for Cls {
         };
         let otsu = otsu_threshold(image, region);
         let level = ((otsu - bg) / peak) as f64;
-        let work = Image {
-            width: image.width,
-            height: image.height,
-            data: match self.mode {
-                Mode::Grey => image.data.iter().map(|&x| x - bg).collect(),
-                Mode::Binary => image
-                    .data
-                    .iter()
-                    .map(|&x| (x > otsu) as u8 as f32)
-                    .collect(),
-            },
-        };
+        // Crop with room for the largest template anywhere over the body (and a walk around it);
+        // pixels beyond the image are background (0).
+        let r_max = r0 * (LOG_STEP * HALF_STEPS as f64).exp();
+        let margin = (1.2 * r_max).ceil() as isize + 16;
+        let (ox, oy) = (det.bbox.x0 as isize - margin, det.bbox.y0 as isize - margin);
+        let (ww, wh) = (
+            det.bbox.width() + 2 * margin as usize,
+            det.bbox.height() + 2 * margin as usize,
+        );
+        let work = Image::from_fn(ww, wh, |i, j| {
+            let (x, y) = (i as isize + ox, j as isize + oy);
+            if x < 0 || y < 0 || x as usize >= image.width || y as usize >= image.height {
+                return 0.0;
+            }
+            let v = image.get(x as usize, y as usize);
+            match self.mode {
+                Mode::Grey => v - bg,
+                Mode::Binary => (v > otsu) as u8 as f32,
+            }
+        });
 
         // Coarse search over placements and radii.
         let s = ((r0 / COARSE_RADIUS).round() as usize).max(1);
         let sf = s as f64;
-        let r_max = r0 * (LOG_STEP * HALF_STEPS as f64).exp();
         let half_c = (r_max / sf + 2.0).ceil() as isize;
         let size_c = 2 * half_c as usize;
         let cx0 = det.bbox.x0 as isize / s as isize - half_c - 1;
         let cy0 = det.bbox.y0 as isize / s as isize - half_c - 1;
         let cx1 = det.bbox.x1.div_ceil(s) as isize + half_c + 1;
         let cy1 = det.bbox.y1.div_ceil(s) as isize + half_c + 1;
-        let coarse = downsample(
-            &work,
-            s,
-            cx0,
-            cy0,
-            (cx1 - cx0) as usize,
-            (cy1 - cy0) as usize,
-        );
+        let size = ((cx1 - cx0) as usize, (cy1 - cy0) as usize);
+        let coarse = downsample(&work, (ox, oy), s, (cx0, cy0), size);
         let prepared = PreparedImage::new(&coarse);
         let quant = |x: f64| (x * 1e4).round() as i64;
         let radii: Vec<f64> = (-HALF_STEPS..=HALF_STEPS)
@@ -224,7 +225,8 @@ impl Method for Cls {
 
         // Fine search at full resolution.
         let fine = Fine {
-            work: &work,
+            work: DirectImage::new(work),
+            origin: (ox, oy),
             lighting: &lighting,
             binary: (self.mode == Mode::Binary).then_some(level),
         };
@@ -257,26 +259,31 @@ fn binarise_template(t: &mut Image, level: f64) {
     }
 }
 
-/// The `width × height` image of `s × s` block means whose block `(0, 0)` starts at full-resolution
-/// pixel `(s·x0, s·y0)`; pixels outside `image` read as 0.
-fn downsample(image: &Image, s: usize, x0: isize, y0: isize, width: usize, height: usize) -> Image {
+/// The `width × height` image of `s × s` block means whose block `(0, 0)` starts at absolute
+/// pixel `(s·x0, s·y0)`; `image`'s pixel `(0, 0)` is absolute `origin`, and pixels outside it
+/// read as 0.
+fn downsample(
+    image: &Image,
+    origin: (isize, isize),
+    s: usize,
+    (x0, y0): (isize, isize),
+    (width, height): (usize, usize),
+) -> Image {
     let mut out = Image::zeros(width, height);
     let norm = 1.0 / (s * s) as f32;
+    let si = s as isize;
     for j in 0..height {
-        for b in 0..s {
-            let y = (y0 + j as isize) * s as isize + b as isize;
+        for b in 0..si {
+            let y = (y0 + j as isize) * si + b - origin.1;
             if y < 0 || y as usize >= image.height {
                 continue;
             }
             let row = image.row(y as usize);
             for i in 0..width {
-                let xs = (x0 + i as isize) * s as isize;
+                let xs = (x0 + i as isize) * si - origin.0;
                 let mut acc = 0.0;
-                for a in 0..s as isize {
-                    let x = xs + a;
-                    if x >= 0 && (x as usize) < image.width {
-                        acc += row[x as usize];
-                    }
+                for x in xs.max(0)..(xs + si).min(image.width as isize) {
+                    acc += row[x as usize];
                 }
                 out.data[j * width + i] += acc * norm;
             }
@@ -288,7 +295,9 @@ fn downsample(image: &Image, s: usize, x0: isize, y0: isize, width: usize, heigh
 /// The full-resolution stage: direct NCC over small windows of placements, with templates
 /// rendered at the current sub-pixel centre.
 struct Fine<'a> {
-    work: &'a Image,
+    /// The compared image (a crop), whose pixel `(0, 0)` is the absolute pixel `origin`.
+    work: DirectImage,
+    origin: (isize, isize),
     lighting: &'a Lighting,
     /// Binarisation level (fraction of the template's peak) in binary mode.
     binary: Option<f64>,
@@ -319,7 +328,10 @@ impl Fine<'_> {
     fn centre(&self, radius: f64, u: f64, v: f64, k: isize) -> (f64, f64, f64) {
         let (iu, iv) = (u.floor(), v.floor());
         let (t, half) = self.template(radius, u - iu, v - iv);
-        let (bx, by) = (iu as isize - half, iv as isize - half);
+        let (bx, by) = (
+            iu as isize - half - self.origin.0,
+            iv as isize - half - self.origin.1,
+        );
         let mut cache: HashMap<(isize, isize), f64> = HashMap::new();
         let score = |offsets: &[(isize, isize)], cache: &mut HashMap<(isize, isize), f64>| {
             let todo: Vec<(isize, isize)> = offsets
@@ -329,7 +341,7 @@ impl Fine<'_> {
                 .collect();
             let values: Vec<f64> = todo
                 .par_iter()
-                .map(|&(dx, dy)| ncc_at(self.work, &t, bx + dx, by + dy, 0.0))
+                .map(|&(dx, dy)| self.work.ncc(&t, bx + dx, by + dy))
                 .collect();
             cache.extend(todo.into_iter().zip(values));
         };

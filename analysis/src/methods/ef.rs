@@ -350,23 +350,35 @@ pub const PROFILE: usize = 7;
 pub fn limb_edge(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
     // Pixel means over [s−1, s] of the step, the root and the ramp (arguments are the distance
     // from the pixel's inner side to the edge), and their antiderivatives for the slanted case.
-    let p = |s: f64, k: f64| if s > 0.0 { s.powf(k) } else { 0.0 };
+    // Powers s^{k/2} of the positive part, by one square root.
+    let half_powers = |s: f64| -> [f64; 6] {
+        if s <= 0.0 {
+            return [0.0; 6];
+        }
+        let r = s.sqrt();
+        [r, s, s * r, s * s, s * s * r, s * s * s]
+    };
     let step = |s: f64| s.clamp(0.0, 1.0);
-    let root = |s: f64| (2.0 / 3.0) * (p(s, 1.5) - p(s - 1.0, 1.5));
-    let ramp = |s: f64| 0.5 * (p(s, 2.0) - p(s - 1.0, 2.0));
-    let step_int = |s: f64| 0.5 * (p(s, 2.0) - p(s - 1.0, 2.0));
-    let root_int = |s: f64| (4.0 / 15.0) * (p(s, 2.5) - p(s - 1.0, 2.5));
-    let ramp_int = |s: f64| (p(s, 3.0) - p(s - 1.0, 3.0)) / 6.0;
+    let root = |s: f64| (2.0 / 3.0) * (half_powers(s)[2] - half_powers(s - 1.0)[2]);
+    let ramp = |s: f64| 0.5 * (half_powers(s)[3] - half_powers(s - 1.0)[3]);
+    let integrals = |s: f64| -> [f64; 3] {
+        let (a, b) = (half_powers(s), half_powers(s - 1.0));
+        [
+            0.5 * (a[3] - b[3]),
+            (4.0 / 15.0) * (a[4] - b[4]),
+            (a[5] - b[5]) / 6.0,
+        ]
+    };
     let t = slant.abs().min(1.5);
     let basis = |s: f64| -> [f64; 3] {
         if t < 1e-6 {
             [step(s), root(s), ramp(s)]
         } else {
-            let (a, b) = (s - 0.5 * t, s + 0.5 * t);
+            let (lo, hi) = (integrals(s - 0.5 * t), integrals(s + 0.5 * t));
             [
-                (step_int(b) - step_int(a)) / t,
-                (root_int(b) - root_int(a)) / t,
-                (ramp_int(b) - ramp_int(a)) / t,
+                (hi[0] - lo[0]) / t,
+                (hi[1] - lo[1]) / t,
+                (hi[2] - lo[2]) / t,
             ]
         }
     };
@@ -387,7 +399,7 @@ pub fn limb_edge(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
         let coef = solve_spd(ata, atm);
         mm - (0..3).map(|r| coef[r] * atm[r]).sum::<f64>()
     };
-    let steps = 96;
+    let steps = 24;
     let (lo, hi) = ((PROFILE - 3) as f64, PROFILE as f64);
     let grid: Vec<f64> = (0..=steps)
         .map(|k| misfit(lo + (hi - lo) * k as f64 / steps as f64))
@@ -402,7 +414,7 @@ pub fn limb_edge(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
     let (mut f1, mut f2) = (misfit(x1), misfit(x2));
-    for _ in 0..30 {
+    for _ in 0..24 {
         if f1 <= f2 {
             (b, x2, f2) = (x2, x1, f1);
             x1 = b - g * (b - a);

@@ -1,0 +1,62 @@
+//! All four methods on a 1024×1024 image of a lumpy, asteroid-like Lambertian body (overlapping
+//! ellipsoids in closed form, about 360 px across, phase 40°). Target: < 0.3 s for the four.
+
+use std::hint::black_box;
+
+use analysis::methods::{Context, Options, by_name};
+use analysis::synthetic::{asteroid_lobes, render_lobes};
+use analysis::{Image, Lighting};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn scene() -> (Image, Context) {
+    let lighting = Lighting::new(40.0, 30.0);
+    let img = render_lobes(
+        1024,
+        1024,
+        &asteroid_lobes(497.3, 530.6, 180.0),
+        &lighting,
+        2,
+    );
+    // As an 8-bit sensor would give it.
+    let (_, max) = img.min_max();
+    let img = Image {
+        data: img
+            .data
+            .iter()
+            .map(|&x| (x / max * 230.0).round())
+            .collect(),
+        ..img
+    };
+    let ctx = Context {
+        lighting: Some(lighting),
+        ..Context::default()
+    };
+    (img, ctx)
+}
+
+fn bench(c: &mut Criterion) {
+    let (img, ctx) = scene();
+    let mut group = c.benchmark_group("asteroid-1024");
+    group.sample_size(10);
+    for name in ["cob", "iwc", "cls", "cls-bin", "ef"] {
+        let m = by_name(name, &Options::default()).unwrap();
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(m.estimate(black_box(&img), &ctx)))
+        });
+    }
+    let four: Vec<_> = ["cob", "iwc", "cls", "ef"]
+        .iter()
+        .map(|n| by_name(n, &Options::default()).unwrap())
+        .collect();
+    group.bench_function("all four", |b| {
+        b.iter(|| {
+            for m in &four {
+                black_box(m.estimate(black_box(&img), &ctx)).ok();
+            }
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,195 @@
+//! `analyze IMAGE... [--methods cob,iwc,cls,ef] [--json | --csv] [--phase-deg A --azimuth-deg Z]`
+//!
+//! Runs centroiding methods on PNG (8/16-bit) or EXR images and prints one result per image and
+//! method (CONVENTIONS §6). Each image's sidecar (same stem, `.json`) gives the lighting, the
+//! focal length, the body's size and the true centre; command-line values override it.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context as _, Result, bail};
+use clap::Parser;
+use rayon::prelude::*;
+
+use analysis::methods::{self, DEFAULT_METHODS, Method, Options};
+use analysis::overlay::write_overlay;
+use analysis::result::MethodResult;
+use analysis::sidecar::Sidecar;
+use analysis::{Lighting, read_image};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "analyze",
+    version,
+    about = "Estimate a small body's centre in images with CoB, IWC, CLS and EF",
+    after_help = "Methods: cob, iwc, cls, cls-bin (CLS on binarised images), ef.\n\
+                  A method that cannot estimate reports an `error` and no numbers; the exit status \
+                  is non-zero only when an image or sidecar cannot be read."
+)]
+struct Args {
+    /// Images to analyse (.png 8/16-bit, .exr); each one's sidecar NAME.json is read if present.
+    #[arg(required = true)]
+    images: Vec<PathBuf>,
+    /// Comma-separated methods to run.
+    #[arg(long, value_delimiter = ',', default_values_t = DEFAULT_METHODS.iter().map(|s| s.to_string()))]
+    methods: Vec<String>,
+    /// Print a JSON array of results.
+    #[arg(long, conflicts_with = "csv")]
+    json: bool,
+    /// Print a CSV table with a header row.
+    #[arg(long)]
+    csv: bool,
+    /// Phase angle in degrees (overrides the sidecar; needs --azimuth-deg).
+    #[arg(long, requires = "azimuth_deg", allow_negative_numbers = true)]
+    phase_deg: Option<f64>,
+    /// Sun azimuth in degrees, from image +u toward image up (overrides the sidecar).
+    #[arg(long, requires = "phase_deg", allow_negative_numbers = true)]
+    azimuth_deg: Option<f64>,
+    /// Focal length in pixels, for the range estimate (overrides the sidecar).
+    #[arg(long)]
+    f_px: Option<f64>,
+    /// The body's radius in the scene's unit, for the range estimate (overrides the sidecar).
+    #[arg(long)]
+    body_radius: Option<f64>,
+    /// Background threshold subtracted before CoB/IWC weighting (none by default).
+    #[arg(long)]
+    background: Option<f32>,
+    /// Write each image with the estimates (red) and the true centre (green cross) to DIR.
+    #[arg(long, value_name = "DIR")]
+    overlay: Option<PathBuf>,
+}
+
+/// The results for one image, or why the image could not be read.
+struct ImageOutcome {
+    results: Vec<MethodResult>,
+    unreadable: Option<String>,
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("analyze: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
+    let args = Args::parse();
+    let options = Options {
+        background: args.background,
+    };
+    let methods: Vec<Box<dyn Method>> = args
+        .methods
+        .iter()
+        .map(|name| methods::by_name(name.trim(), &options))
+        .collect::<Result<_, _>>()?;
+    if let Some(dir) = &args.overlay {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create overlay directory {}", dir.display()))?;
+    }
+    let outcomes: Vec<ImageOutcome> = args
+        .images
+        .par_iter()
+        .map(|path| analyse(path, &methods, &args))
+        .collect();
+
+    let results: Vec<&MethodResult> = outcomes.iter().flat_map(|o| &o.results).collect();
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&results)?);
+    } else if args.csv {
+        println!("{}", MethodResult::CSV_HEADER);
+        for r in &results {
+            println!("{}", r.csv_row());
+        }
+    } else {
+        print_table(&results);
+    }
+    let failed: Vec<&str> = outcomes
+        .iter()
+        .filter_map(|o| o.unreadable.as_deref())
+        .collect();
+    if !failed.is_empty() {
+        bail!(
+            "{} of {} inputs could not be read:\n  {}",
+            failed.len(),
+            outcomes.len(),
+            failed.join("\n  ")
+        );
+    }
+    Ok(())
+}
+
+fn analyse(path: &Path, methods: &[Box<dyn Method>], args: &Args) -> ImageOutcome {
+    let name = path.display().to_string();
+    let failure = |message: String| ImageOutcome {
+        results: methods
+            .iter()
+            .map(|m| MethodResult::failed(&name, m.name(), &message))
+            .collect(),
+        unreadable: Some(message),
+    };
+    let image = match read_image(path) {
+        Ok(img) => img,
+        Err(e) => return failure(e.to_string()),
+    };
+    let sidecar = match Sidecar::beside(path) {
+        Ok(s) => s.unwrap_or_default(),
+        Err(e) => return failure(e.to_string()),
+    };
+    let mut ctx = sidecar.context();
+    if let (Some(phase), Some(az)) = (args.phase_deg, args.azimuth_deg) {
+        ctx.lighting = Some(Lighting::new(phase, az));
+    }
+    ctx.f_px = args.f_px.or(ctx.f_px);
+    ctx.body_radius = args.body_radius.or(ctx.body_radius);
+    let results: Vec<MethodResult> = methods
+        .iter()
+        .map(|m| {
+            let start = Instant::now();
+            let outcome = m.estimate(&image, &ctx);
+            let seconds = start.elapsed().as_secs_f64();
+            MethodResult::new(&name, m.name(), &outcome, &ctx, sidecar.com_px, seconds)
+        })
+        .collect();
+    if let Some(dir) = &args.overlay {
+        let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+        let out = dir.join(format!("{stem}.png"));
+        if let Err(e) = write_overlay(&image, &results, sidecar.com_px, &out) {
+            return ImageOutcome {
+                results,
+                unreadable: Some(format!("overlay {}: {e}", out.display())),
+            };
+        }
+    }
+    ImageOutcome {
+        results,
+        unreadable: None,
+    }
+}
+
+fn print_table(results: &[&MethodResult]) {
+    let num = |x: Option<f64>, prec: usize| x.map_or("-".to_string(), |x| format!("{x:.prec$}"));
+    let width = results
+        .iter()
+        .map(|r| r.image.len())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    println!(
+        "{:width$}  {:7}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8}  error",
+        "image", "method", "u", "v", "radius_px", "range", "cee_px", "seconds"
+    );
+    for r in results {
+        println!(
+            "{:width$}  {:7}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8.4}  {}",
+            r.image,
+            r.method,
+            num(r.u, 3),
+            num(r.v, 3),
+            num(r.radius_px, 2),
+            num(r.range, 4),
+            num(r.cee_px, 3),
+            r.seconds,
+            r.error.as_deref().unwrap_or("")
+        );
+    }
+}
