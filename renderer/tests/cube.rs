@@ -252,6 +252,47 @@ fn analog_cube_builds_resumes_and_records_quality() {
     assert_eq!((r4.built, r4.reused), (6, 3));
 }
 
+#[test]
+fn detail_setting_refines_and_displaces_the_bases() {
+    let dir = tempfile::tempdir().unwrap();
+    let shapes = dir.path().join("shapes");
+    let mut e = TriMesh::icosphere(1.0, glam::DVec3::ZERO, 2);
+    e.map_vertices(|p| p * glam::DVec3::new(2.0, 1.0, 0.7));
+    e.write_obj(&shapes.join("e.obj")).unwrap();
+    let mut spec = tiny_spec(["e.obj", "e.obj", "e.obj"]);
+    spec.lines.truncate(1);
+    spec.contact_sheet.enabled = false;
+    let opts = BuildOptions {
+        shapes_dir: Some(shapes),
+        out_dir: dir.path().join("plain"),
+        force: false,
+    };
+    let plain = build_cube(&spec, &opts, &|_| {}).unwrap();
+    spec.detail.enabled = true;
+    spec.detail.refine_faces = 4000;
+    let opts = BuildOptions {
+        out_dir: dir.path().join("detail"),
+        ..opts
+    };
+    let detailed = build_cube(&spec, &opts, &|_| {}).unwrap();
+    let (p, d) = (&plain.models[0], &detailed.models[0]);
+    assert_eq!(p.faces, 320);
+    assert!(d.faces >= 2000, "{}", d.faces);
+    assert!(d.quality.closed && d.quality.volume_positive);
+    // Craters make the surface rougher than the smooth ellipsoid's facets.
+    assert!(
+        d.measures.rms_deviation > 1.1 * p.measures.rms_deviation,
+        "{} vs {}",
+        d.measures.rms_deviation,
+        p.measures.rms_deviation
+    );
+    assert!(d.measures.convexity_deficiency > p.measures.convexity_deficiency);
+    // Different seeds per base: the two detailed bases differ.
+    let a = std::fs::read_to_string(dir.path().join("detail/1-1-1.obj")).unwrap();
+    let b = std::fs::read_to_string(dir.path().join("detail/1-1-9.obj")).unwrap();
+    assert_ne!(a, b);
+}
+
 /// Radial projection on real pairs: every vertex reached, w = 0 on S2, volume close to S2's.
 #[test]
 fn real_pairs_project_radially() {
@@ -263,7 +304,16 @@ fn real_pairs_project_radially() {
     ] {
         let load = |f: &str| {
             let (m, _) = TriMesh::load_obj(&dir.join(f)).unwrap();
-            normalise(&m, 1.0, true, Path::new(f)).unwrap().0
+            let n = normalise(&m, 1.0, true, Path::new(f)).unwrap().0;
+            // Normalised in memory: centre of mass at the origin, diagonal inertia tensor.
+            let p = n.mass_properties();
+            assert!(p.centroid.length() < 1e-9, "{f}: {:?}", p.centroid);
+            let i = p.inertia;
+            for off in [i.x_axis.y, i.x_axis.z, i.y_axis.z] {
+                assert!(off.abs() < 1e-9 * i.z_axis.z, "{f}: {off}");
+            }
+            assert!(i.x_axis.x <= i.y_axis.y && i.y_axis.y <= i.z_axis.z, "{f}");
+            n
         };
         let s1 = refine(&load(a), 20_000);
         let t = Target::new(load(b));
@@ -299,6 +349,26 @@ fn real_cube_builds_closed_and_positive() {
         r.summary.nonpositive_volume
     );
     assert_eq!(r.summary.radial_misses, 0);
+    // Every written model is normalised: centre of mass at the origin, diagonal inertia in
+    // x ≤ y ≤ z order, largest vertex distance 1 (to the precision of reading the OBJ back,
+    // which `TriMesh::load_obj` does in f32: ~1e-7 of the size).
+    for m in &r.models {
+        let (mesh, report) = TriMesh::load_obj(&out.path().join(&m.obj)).unwrap();
+        assert!(report.is_closed(), "{}", m.stem);
+        let p = mesh.mass_properties();
+        assert!(p.centroid.length() < 1e-6, "{}: {:?}", m.stem, p.centroid);
+        let i = p.inertia;
+        for off in [i.x_axis.y, i.x_axis.z, i.y_axis.z] {
+            assert!(off.abs() < 1e-5 * i.z_axis.z, "{}: {off}", m.stem);
+        }
+        assert!(
+            i.x_axis.x <= i.y_axis.y && i.y_axis.y <= i.z_axis.z,
+            "{}",
+            m.stem
+        );
+        let rmax = mesh.max_distance_from(glam::DVec3::ZERO);
+        assert!((rmax - 1.0).abs() < 1e-6, "{}: {rmax}", m.stem);
+    }
     let hebe = r.models.iter().find(|m| m.stem == "5-1-9").unwrap();
     assert_eq!(hebe.name, "Hebe (stand-in for Parthenope)");
     println!(
