@@ -60,7 +60,8 @@ pub fn write_exr(path: &Path, img: &RadianceImage) -> Result<()> {
 }
 
 /// Writes the sensor image as a grey PNG: 8-bit for up to 8 ADC bits, 16-bit above. DNs are
-/// stored as they are (not rescaled to the container's range).
+/// stored as they are (not rescaled to the container's range); the image crate takes 16-bit
+/// samples in native byte order and writes them big-endian as PNG requires.
 pub fn write_png(path: &Path, img: &SensorImage) -> Result<()> {
     let (w, h) = (img.width as u32, img.height as u32);
     write_atomically(path, |out| {
@@ -69,7 +70,7 @@ pub fn write_png(path: &Path, img: &SensorImage) -> Result<()> {
             let bytes: Vec<u8> = img.dn.iter().map(|&d| d as u8).collect();
             enc.write_image(&bytes, w, h, image::ExtendedColorType::L8)
         } else {
-            let bytes: Vec<u8> = img.dn.iter().flat_map(|d| d.to_be_bytes()).collect();
+            let bytes: Vec<u8> = img.dn.iter().flat_map(|d| d.to_ne_bytes()).collect();
             enc.write_image(&bytes, w, h, image::ExtendedColorType::L16)
         };
         r.map_err(std::io::Error::other)

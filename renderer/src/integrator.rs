@@ -351,7 +351,7 @@ impl<'a> Tracer<'a> {
                 }
                 throughput /= survive;
             }
-            if !(throughput > 0.0) {
+            if throughput.is_nan() || throughput <= 0.0 {
                 break;
             }
             stats.bounce += 1;

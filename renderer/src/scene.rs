@@ -97,6 +97,8 @@ pub enum ShapeSpec {
         /// Centre.
         center: DVec3,
     },
+    /// One of the built-in analog shapes (generated stand-ins for the study's bodies, in km).
+    Analog(String),
     /// An analytic axis-aligned ellipsoid.
     Ellipsoid {
         /// Semi-axes along x, y, z.
@@ -280,6 +282,7 @@ struct RawEllipsoid {
 #[serde(deny_unknown_fields)]
 struct RawBody {
     mesh: Option<String>,
+    analog: Option<String>,
     sphere: Option<RawSphere>,
     ellipsoid: Option<RawEllipsoid>,
     brdf: BrdfSpec,
@@ -531,9 +534,17 @@ impl SceneSpec {
 
         let body = {
             let b = raw.body;
-            let given = [b.mesh.is_some(), b.sphere.is_some(), b.ellipsoid.is_some()];
+            let given = [
+                b.mesh.is_some(),
+                b.analog.is_some(),
+                b.sphere.is_some(),
+                b.ellipsoid.is_some(),
+            ];
             if given.iter().filter(|&&g| g).count() != 1 {
-                return c.err("body", "give exactly one of `mesh`, `sphere`, `ellipsoid`");
+                return c.err(
+                    "body",
+                    "give exactly one of `mesh`, `analog`, `sphere`, `ellipsoid`",
+                );
             }
             let shape = if let Some(m) = b.mesh {
                 if m.trim().is_empty() {
@@ -541,6 +552,18 @@ impl SceneSpec {
                 }
                 let base = path.parent().unwrap_or(Path::new(""));
                 ShapeSpec::Mesh(base.join(m))
+            } else if let Some(key) = b.analog {
+                if crate::cube::analogs::find(&key).is_none() {
+                    let known: Vec<&str> = crate::cube::analogs::ANALOGS
+                        .iter()
+                        .map(|a| a.key)
+                        .collect();
+                    return c.err(
+                        "body.analog",
+                        format!("unknown analog \"{key}\"; known: {}", known.join(", ")),
+                    );
+                }
+                ShapeSpec::Analog(key.to_ascii_lowercase())
             } else if let Some(s) = b.sphere {
                 ShapeSpec::Sphere {
                     radius: c.positive("body.sphere.radius", s.radius)?,

@@ -73,7 +73,8 @@ pub struct SensorRecord {
 /// The body: what was rendered.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelRecord {
-    /// `"mesh"`, `"sphere"` or `"ellipsoid"`.
+    /// `"mesh"`, `"analog"` (a built-in generated stand-in, not a real model), `"sphere"` or
+    /// `"ellipsoid"`.
     pub kind: String,
     /// The mesh file, if a mesh.
     pub file: Option<String>,
@@ -168,6 +169,7 @@ impl Sidecar {
         };
         let (kind, file, radii) = match &spec.body.shape {
             ShapeSpec::Mesh(p) => ("mesh", Some(p.display().to_string()), None),
+            ShapeSpec::Analog(key) => ("analog", Some(format!("built-in analog: {key}")), None),
             ShapeSpec::Sphere { radius, .. } => ("sphere", None, Some([*radius; 3])),
             ShapeSpec::Ellipsoid { radii, .. } => ("ellipsoid", None, Some(radii.to_array())),
         };

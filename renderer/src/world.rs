@@ -55,7 +55,7 @@ impl World {
                     None => TriMesh::load_obj(path)?,
                 };
                 let volume = mesh.mass_properties().volume;
-                if !(volume > 0.0) {
+                if volume.is_nan() || volume <= 0.0 {
                     return Err(RenderError::mesh(
                         path,
                         format!(
@@ -63,6 +63,16 @@ impl World {
                         ),
                     ));
                 }
+                (
+                    Body::from_mesh(mesh, spec.body.smooth_normals),
+                    Some(report),
+                )
+            }
+            ShapeSpec::Analog(key) => {
+                let analog = crate::cube::analogs::find(key)
+                    .expect("analog keys are checked when the scene is parsed");
+                let mesh = analog.mesh(0);
+                let report = mesh.edge_report();
                 (
                     Body::from_mesh(mesh, spec.body.smooth_normals),
                     Some(report),

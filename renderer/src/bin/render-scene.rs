@@ -4,7 +4,7 @@
 //! progress bar per image and one summary line per image. A scene that fails is reported and
 //! the others still render; the exit status is non-zero if any failed.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -62,7 +62,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn render_one(path: &PathBuf, args: &Args) -> Result<()> {
+fn render_one(path: &Path, args: &Args) -> Result<()> {
     let spec = SceneSpec::load(path)?;
     let world = World::new(spec).with_context(|| format!("preparing {}", path.display()))?;
     let pixels = world.camera.width as u64 * world.camera.height as u64;

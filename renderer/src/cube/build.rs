@@ -663,7 +663,7 @@ pub fn build_cube(
         .collect();
     let sheet_hash = tile.map(|t| {
         let joined: String = records.iter().map(|r| r.recipe_hash.as_str()).collect();
-        fnv64(format!("{joined}/{t}").as_bytes())
+        fnv64(format!("{joined}/{t}/{}", spec.contact_sheet.columns).as_bytes())
     });
     let sheet_path = out.join("contact_sheet.png");
     let sheet_current = todo.is_empty()
@@ -689,7 +689,7 @@ pub fn build_cube(
             .iter()
             .map(|&k| (models[k].stem(), views[k].take().expect("rendered")))
             .collect();
-        write_contact_sheet(&sheet_path, &sheet, 9)?;
+        write_contact_sheet(&sheet_path, &sheet, spec.contact_sheet.columns)?;
     }
     let report = CubeReport {
         name: spec.name.clone(),

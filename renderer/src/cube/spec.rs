@@ -143,6 +143,13 @@ pub struct SheetSpec {
     /// Size of one view in pixels (three views per model).
     #[serde(default = "default_tile")]
     pub tile_px: u32,
+    /// Models per row of the sheet.
+    #[serde(default = "default_columns")]
+    pub columns: u32,
+}
+
+fn default_columns() -> u32 {
+    9
 }
 
 fn default_tile() -> u32 {
@@ -154,6 +161,7 @@ impl Default for SheetSpec {
         SheetSpec {
             enabled: true,
             tile_px: default_tile(),
+            columns: default_columns(),
         }
     }
 }
@@ -245,6 +253,9 @@ impl CubeSpec {
         }
         if self.contact_sheet.tile_px < 16 || self.contact_sheet.tile_px > 1024 {
             return bad("contact_sheet.tile_px", "must be within 16..=1024".into());
+        }
+        if self.contact_sheet.columns == 0 || self.contact_sheet.columns > 100 {
+            return bad("contact_sheet.columns", "must be within 1..=100".into());
         }
         if self.bases.is_empty() {
             return bad("bases", "no base models".into());

@@ -6,6 +6,7 @@ use super::bvh::{MeshBvh, to_f32};
 use super::mesh::TriMesh;
 
 /// The geometry of a body, with what shading needs at a hit.
+#[allow(clippy::large_enum_variant)] // one per body; boxing would only add an indirection
 pub enum Shape {
     /// A closed triangle mesh.
     Mesh {

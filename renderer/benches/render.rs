@@ -1,0 +1,193 @@
+//! Renderer benchmark: BVH build and 1024×1024, 16 spp renders of the Itokawa model at phase 0
+//! and 60°, direct-only and with 3 bounces, each set against a traversal-only pass that traces
+//! the same kinds and numbers of rays with no shading, sampling of BRDFs, sensor or I/O.
+//!
+//! Run with `cargo bench -p renderer --bench render`. It reads `itokawa.obj` from
+//! `SHAPECUBE_SHAPES_DIR` (default `../shared/shapes`), or renders the built-in Itokawa analog
+//! when that is missing. Prints medians over repeated runs (the machines are noisy) and the
+//! ratio render / traversal.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use glam::Vec3A;
+use rayon::prelude::*;
+use renderer::brdf::{Frame, cosine_hemisphere};
+use renderer::geometry::bvh::to_f32;
+use renderer::geometry::{MeshBvh, TriMesh};
+use renderer::integrator::{Layers, RayStats, render};
+use renderer::sampling::PixelSampler;
+use renderer::scene::SceneSpec;
+use renderer::world::World;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn scene(mesh: &str, phase: f64, bounces: u32) -> String {
+    format!(
+        r#"
+name = "bench"
+seed = 1
+[camera]
+resolution = [1024, 1024]
+fov_deg = 10.0
+position = [0.0, -4.0, 0.0]
+look_at_com = true
+up = [0.0, 0.0, 1.0]
+[sun]
+phase_deg = {phase}
+azimuth_deg = 30.0
+[body]
+{mesh}
+brdf = {{ model = "lambert", albedo = 0.2 }}
+[render]
+spp = 16
+max_bounces = {bounces}
+"#
+    )
+}
+
+/// Traces what the integrator traces for a Lambertian body — camera rays, a shadow ray per
+/// vertex, cosine-sampled bounce rays — with nothing else.
+fn traverse_only(world: &World, bvh: &MeshBvh, spp: u32, vertices: u32) -> RayStats {
+    let cam = &world.camera;
+    let origin = to_f32(cam.position);
+    let sun = world.sun_direction_f32();
+    let eps = world.body.ray_epsilon;
+    let rows: Vec<RayStats> = (0..cam.height)
+        .into_par_iter()
+        .map(|row| {
+            let mut s = RayStats::default();
+            for col in 0..cam.width {
+                let sampler = PixelSampler::new(world.spec.seed, col, row, spp);
+                for k in 0..spp {
+                    let p = sampler.get_2d(k, 0);
+                    let mut o = origin;
+                    let mut d =
+                        to_f32(cam.ray_direction(col as f64 + p.x as f64, row as f64 + p.y as f64));
+                    s.camera += 1;
+                    for v in 0..vertices {
+                        let Some(hit) = bvh.closest_hit(o, d, 0.0, f32::INFINITY) else {
+                            break;
+                        };
+                        if v == 0 {
+                            s.camera_hits += 1;
+                        }
+                        let (tri_n, pos) = face_normal_and_position(world, hit.face, hit.position);
+                        let start = pos + eps * tri_n;
+                        if tri_n.dot(sun) > 0.0 {
+                            s.shadow += 1;
+                            std::hint::black_box(bvh.unoccluded(start, sun, 0.0, f32::INFINITY));
+                        }
+                        if v + 1 == vertices {
+                            break;
+                        }
+                        let wi = Frame::new(tri_n)
+                            .to_world(cosine_hemisphere(sampler.get_2d(k, 2 + 2 * v)));
+                        s.bounce += 1;
+                        o = start;
+                        d = wi;
+                    }
+                }
+            }
+            s
+        })
+        .collect();
+    rows.iter().fold(RayStats::default(), |a, b| RayStats {
+        camera: a.camera + b.camera,
+        camera_hits: a.camera_hits + b.camera_hits,
+        shadow: a.shadow + b.shadow,
+        bounce: a.bounce + b.bounce,
+    })
+}
+
+fn face_normal_and_position(world: &World, face: u32, position: Vec3A) -> (Vec3A, Vec3A) {
+    match &world.body.shape {
+        renderer::geometry::body::Shape::Mesh { face_normals, .. } => {
+            (face_normals[face as usize], position)
+        }
+        _ => unreachable!("the benchmark renders a mesh"),
+    }
+}
+
+fn main() {
+    let shapes = std::env::var_os("SHAPECUBE_SHAPES_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/shapes"))
+        });
+    let obj = shapes.join("itokawa.obj");
+    let (mesh_line, label) = if obj.is_file() {
+        (
+            format!("mesh = {:?}", obj.display().to_string()),
+            format!("Itokawa ({})", obj.display()),
+        )
+    } else {
+        (
+            "analog = \"itokawa\"".to_string(),
+            "Itokawa analog (no shapes directory found)".to_string(),
+        )
+    };
+    let threads = rayon::current_num_threads();
+    println!("renderer benchmark: {label}, {threads} thread(s)");
+
+    if obj.is_file() {
+        let (mesh, _) = TriMesh::load_obj(&obj).unwrap();
+        let times: Vec<f64> = (0..7)
+            .map(|_| {
+                let t = Instant::now();
+                std::hint::black_box(MeshBvh::build(&mesh));
+                t.elapsed().as_secs_f64()
+            })
+            .collect();
+        println!(
+            "BVH build, {} triangles: median {:.1} ms",
+            mesh.faces.len(),
+            median(times) * 1e3
+        );
+    }
+
+    println!(
+        "{:<22} {:>9} {:>9} {:>9} {:>12} {:>10} {:>10} {:>7}",
+        "1024² 16 spp", "render s", "trav. s", "Mrays", "Mrays/s", "hit Mr/s", "trav Mr/s", "ratio"
+    );
+    for &(phase, bounces) in &[(0.0, 1u32), (60.0, 1), (0.0, 3), (60.0, 3)] {
+        let spec = SceneSpec::parse(
+            &scene(&mesh_line, phase, bounces),
+            std::path::Path::new("bench.toml"),
+        )
+        .unwrap();
+        let world = World::new(spec).unwrap();
+        let renderer::geometry::body::Shape::Mesh { bvh, .. } = &world.body.shape else {
+            unreachable!()
+        };
+        let mut render_times = Vec::new();
+        let mut trav_times = Vec::new();
+        let mut stats = RayStats::default();
+        let mut trav_stats = RayStats::default();
+        for _ in 0..3 {
+            let t = Instant::now();
+            let img = render(&world, 16, Layers::default(), &|_| {});
+            render_times.push(t.elapsed().as_secs_f64());
+            stats = img.stats;
+            let t = Instant::now();
+            trav_stats = traverse_only(&world, bvh, 16, bounces);
+            trav_times.push(t.elapsed().as_secs_f64());
+        }
+        let (tr, tt) = (median(render_times), median(trav_times));
+        let name = format!("phase {phase:>3}°, {} bounce(s)", bounces);
+        println!(
+            "{:<22} {:>9.3} {:>9.3} {:>9.2} {:>12.2} {:>10.2} {:>10.2} {:>7.2}",
+            name,
+            tr,
+            tt,
+            stats.total() as f64 / 1e6,
+            stats.total() as f64 / tr / 1e6,
+            stats.camera_hits as f64 / tr / 1e6,
+            trav_stats.total() as f64 / tt / 1e6,
+            tr / tt
+        );
+    }
+}

@@ -1,0 +1,68 @@
+//! Same seed, same image, whatever the thread count: 1 and 2 threads give byte-identical EXR
+//! and PNG files, for a multi-bounce render of a concave mesh with sensor noise and blur.
+
+use std::fs;
+use std::path::Path;
+
+use renderer::render::{RenderOptions, render_world};
+use renderer::scene::SceneSpec;
+use renderer::world::World;
+
+fn scene(seed: u64) -> String {
+    format!(
+        r#"
+name = "det"
+seed = {seed}
+[camera]
+resolution = [96, 80]
+fov_deg = 10.0
+position = [0.0, -6.0, 0.5]
+look_at_com = true
+up = [0.0, 0.0, 1.0]
+[sun]
+phase_deg = 50.0
+azimuth_deg = 70.0
+angular_radius_deg = 0.27
+[body]
+analog = "itokawa"
+brdf = {{ model = "principled", base_color = 0.3, roughness = 0.4 }}
+[render]
+spp = 8
+max_bounces = 4
+[sensor]
+bits = 12
+noise = {{ shot = true, read_sigma_e = 3.0, dark_current_e = 1.0 }}
+blur = {{ gaussian_sigma_px = 0.8 }}
+"#
+    )
+}
+
+fn render_with_threads(threads: usize, seed: u64, out: &Path) -> (Vec<u8>, Vec<u8>) {
+    let spec = SceneSpec::parse(&scene(seed), Path::new("det.toml")).unwrap();
+    let world = World::new(spec).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let options = RenderOptions {
+        out_dir: out.to_path_buf(),
+        ..RenderOptions::default()
+    };
+    pool.install(|| render_world(&world, &options, &|_| {}))
+        .unwrap();
+    (
+        fs::read(out.join("det.exr")).unwrap(),
+        fs::read(out.join("det.png")).unwrap(),
+    )
+}
+
+#[test]
+fn one_and_two_threads_give_identical_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let (exr1, png1) = render_with_threads(1, 5, &dir.path().join("t1"));
+    let (exr2, png2) = render_with_threads(2, 5, &dir.path().join("t2"));
+    assert!(exr1 == exr2, "EXR differs between 1 and 2 threads");
+    assert!(png1 == png2, "PNG differs between 1 and 2 threads");
+    let (exr3, _) = render_with_threads(2, 6, &dir.path().join("t3"));
+    assert!(exr1 != exr3, "a different seed must give a different image");
+}
