@@ -287,10 +287,14 @@ fn base_name(spec: &CubeSpec, i: usize, analog: bool) -> String {
     }
 }
 
+/// Version of the construction, part of every recipe hash: bump it whenever a change of the
+/// code changes the models, so that resumed runs rebuild them.
+pub const RECIPE_VERSION: u32 = 3;
+
 fn recipe_hash(spec: &CubeSpec, inputs: &[BaseInput], m: &ModelPlan) -> String {
     let recipe = match m.kind {
         ModelKind::Base(i) => serde_json::json!({
-            "version": 1,
+            "version": RECIPE_VERSION,
             "coords": m.coords,
             "base": inputs[i].fingerprint,
             "seed": spec.seed,
@@ -298,7 +302,7 @@ fn recipe_hash(spec: &CubeSpec, inputs: &[BaseInput], m: &ModelPlan) -> String {
             "detail": spec.detail,
         }),
         ModelKind::Morph { s1, s2, w } => serde_json::json!({
-            "version": 1,
+            "version": RECIPE_VERSION,
             "coords": m.coords,
             "s1": inputs[s1].fingerprint,
             "s2": inputs[s2].fingerprint,

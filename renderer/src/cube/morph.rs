@@ -48,10 +48,12 @@ pub struct MorphOptions {
     /// of mapping one shape onto another. 0 disables relaxation.
     #[serde(default = "default_stretch_limit")]
     pub stretch_limit: f64,
-    /// Laplacian smoothing steps of the displacement field on the stretched region.
+    /// Laplacian smoothing steps of the displacement field on the stretched region (at least;
+    /// see [`relax_stretched`]).
     #[serde(default = "default_relax_iterations")]
     pub relax_iterations: u32,
-    /// Rings of neighbouring vertices added around the stretched faces before smoothing.
+    /// Rings of neighbouring vertices added around the stretched faces before smoothing (at
+    /// least; see [`relax_stretched`]).
     #[serde(default = "default_relax_rings")]
     pub relax_rings: u32,
 }
@@ -234,14 +236,16 @@ fn longest_edge(v: &[DVec3], f: &[u32; 3]) -> f64 {
     a.distance(b).max(b.distance(c)).max(c.distance(a))
 }
 
-/// Faces whose longest edge on `projected` exceeds `limit` × the median stretch ratio.
-fn stretched_faces(s1: &TriMesh, projected: &[DVec3], limit: f64) -> Vec<usize> {
-    let ratios: Vec<f64> = s1
-        .faces
+/// Per-face stretch (longest edge on `projected` over longest edge on S1).
+fn stretch_ratios(s1: &TriMesh, projected: &[DVec3]) -> Vec<f64> {
+    s1.faces
         .iter()
         .map(|f| longest_edge(projected, f) / longest_edge(&s1.vertices, f).max(1e-300))
-        .collect();
-    // Faces around each vertex (compressed rows).
+        .collect()
+}
+
+/// For each face, the median stretch of the faces sharing a vertex with it (itself included).
+fn local_medians(s1: &TriMesh, ratios: &[f64]) -> Vec<f64> {
     let n = s1.vertices.len();
     let mut offsets = vec![0usize; n + 1];
     for f in &s1.faces {
@@ -262,10 +266,11 @@ fn stretched_faces(s1: &TriMesh, projected: &[DVec3], limit: f64) -> Vec<usize> 
     }
     let mut local: Vec<f64> = Vec::with_capacity(32);
     let mut ids: Vec<u32> = Vec::with_capacity(32);
-    (0..s1.faces.len())
-        .filter(|&fi| {
+    s1.faces
+        .iter()
+        .map(|f| {
             ids.clear();
-            for &k in &s1.faces[fi] {
+            for &k in f {
                 ids.extend_from_slice(&around[offsets[k as usize]..offsets[k as usize + 1]]);
             }
             ids.sort_unstable();
@@ -273,36 +278,69 @@ fn stretched_faces(s1: &TriMesh, projected: &[DVec3], limit: f64) -> Vec<usize> 
             local.clear();
             local.extend(ids.iter().map(|&g| ratios[g as usize]));
             let mid = local.len() / 2;
-            let median = *local.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
-            ratios[fi] > limit * median
+            *local.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
         })
         .collect()
 }
 
-/// Detects faces stretched by the projection and smooths the displacement `P − S1` over them
-/// (plus `relax_rings` rings of neighbours) with `relax_iterations` Laplacian steps, the rest of
-/// the field held fixed. Returns (stretched faces, relaxed vertices, faces still stretched).
+/// Largest number of rings the relaxed region grows by, and of smoothing steps.
+const MAX_RINGS: u32 = 16;
+const MAX_ITERATIONS: u32 = 256;
+
+/// Detects faces torn by the projection and smooths the displacement `P − S1` over them, the
+/// rest of the field held fixed.
+///
+/// A face is torn when its stretch exceeds `stretch_limit` × the median stretch around it
+/// ([`MorphOptions::stretch_limit`]). The jump across a tear can span many faces of S1 (at
+/// 67P's neck, a few tenths of the size against edges of a hundredth), so the region grows by
+/// `max(relax_rings, ⌈jump / median edge⌉)` rings (the jump: the median longest edge of the
+/// torn faces; at most 16 rings) and is smoothed with `max(relax_iterations, rings²)`
+/// Gauss–Seidel Laplacian steps (at most 256), enough for the displacement to spread over the
+/// region rather than stay a wall, while the rest of S2's shape is kept. Returns (torn faces,
+/// relaxed vertices, faces still stretched beyond the limit against the medians measured
+/// before relaxation).
 pub fn relax_stretched(
     s1: &TriMesh,
     projected: &mut [DVec3],
     opts: &MorphOptions,
 ) -> (usize, usize, usize) {
-    if opts.stretch_limit <= 0.0 || opts.relax_iterations == 0 || s1.faces.is_empty() {
+    if opts.stretch_limit <= 0.0 || s1.faces.is_empty() {
         return (0, 0, 0);
     }
-    let faces = stretched_faces(s1, projected, opts.stretch_limit);
-    if faces.is_empty() {
+    let ratios = stretch_ratios(s1, projected);
+    let medians = local_medians(s1, &ratios);
+    let torn: Vec<usize> = (0..s1.faces.len())
+        .filter(|&f| ratios[f] > opts.stretch_limit * medians[f])
+        .collect();
+    if torn.is_empty() {
         return (0, 0, 0);
     }
+    let mut edges: Vec<f64> = s1
+        .faces
+        .iter()
+        .map(|f| longest_edge(&s1.vertices, f))
+        .collect();
+    let mid = edges.len() / 2;
+    let edge = *edges.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+    let mut jumps: Vec<f64> = torn
+        .iter()
+        .map(|&f| longest_edge(projected, &s1.faces[f]))
+        .collect();
+    let mid = jumps.len() / 2;
+    let jump = *jumps.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1;
+    let rings = ((jump / edge.max(1e-300)).ceil() as u32)
+        .max(opts.relax_rings)
+        .min(MAX_RINGS);
+    let iterations = opts.relax_iterations.max(rings * rings).min(MAX_ITERATIONS);
     let adj = Adjacency::new(s1);
     let n = s1.vertices.len();
     let mut in_region = vec![false; n];
-    for &f in &faces {
+    for &f in &torn {
         for &k in &s1.faces[f] {
             in_region[k as usize] = true;
         }
     }
-    for _ in 0..opts.relax_rings {
+    for _ in 0..rings {
         let grow: Vec<usize> = (0..n)
             .filter(|&i| !in_region[i] && adj.of(i).iter().any(|&j| in_region[j as usize]))
             .collect();
@@ -316,26 +354,22 @@ pub fn relax_stretched(
         .zip(&s1.vertices)
         .map(|(p, v)| *p - *v)
         .collect();
-    for _ in 0..opts.relax_iterations {
-        let next: Vec<DVec3> = region
-            .iter()
-            .map(|&i| {
-                let nb = adj.of(i);
-                if nb.is_empty() {
-                    return disp[i];
-                }
-                nb.iter().map(|&j| disp[j as usize]).sum::<DVec3>() / nb.len() as f64
-            })
-            .collect();
-        for (&i, d) in region.iter().zip(next) {
-            disp[i] = d;
+    for _ in 0..iterations {
+        for &i in &region {
+            let nb = adj.of(i);
+            if !nb.is_empty() {
+                disp[i] = nb.iter().map(|&j| disp[j as usize]).sum::<DVec3>() / nb.len() as f64;
+            }
         }
     }
     for &i in &region {
         projected[i] = s1.vertices[i] + disp[i];
     }
-    let after = stretched_faces(s1, projected, opts.stretch_limit).len();
-    (faces.len(), region.len(), after)
+    let after = stretch_ratios(s1, projected);
+    let still = (0..s1.faces.len())
+        .filter(|&f| after[f] > opts.stretch_limit * medians[f])
+        .count();
+    (torn.len(), region.len(), still)
 }
 
 /// `w·S1 ⊕ (1 − w)·S2`: the morph of `s1` towards `target` with weight `w` on S1.
