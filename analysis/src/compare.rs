@@ -3,11 +3,12 @@
 //!
 //! Both images are single-channel, row-major, `width × height` radiance images (CONVENTIONS §4).
 //! Two thresholds, each relative to the reference's peak over the compared region and applied
-//! alike to both images: a pixel is *lit* above `lit_threshold × peak` (default 1 %), and inside
-//! the *silhouette* above `silhouette_threshold × peak` (default 0.1 %). The lit threshold keeps
-//! the relative errors to pixels whose radiance means something (a pixel at 0.1 % of the peak is
-//! a sliver of surface whose relative error is sampling noise); the silhouette threshold is low,
-//! so the masks are the outline of everything lit. The metrics:
+//! alike to both images: a pixel is *lit* above `lit_threshold × peak` and inside the
+//! *silhouette* above `silhouette_threshold × peak` (both 2 % by default). Below a few percent
+//! of the peak a pixel's value is mostly the fraction of its area that is lit, a count of
+//! samples: at 1024 samples per pixel one sample on a surface at the peak radiance is 0.1 % of
+//! it, so a lower threshold measures sampling noise (relative errors near 100 %, silhouettes
+//! that flicker by single samples) rather than the renderers. The metrics:
 //!
 //! - `flux_ratio = Σ test / Σ reference` over the region;
 //! - `mean_rel_err`, `p99_rel_err`: mean and 99th percentile (nearest rank) of
@@ -40,8 +41,8 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Self {
-            lit_threshold: 1e-2,
-            silhouette_threshold: 1e-3,
+            lit_threshold: 0.02,
+            silhouette_threshold: 0.02,
         }
     }
 }
@@ -539,7 +540,11 @@ mod tests {
         // Peak 1.0; a pixel at 0.005 is in the silhouette (> 0.001) but not lit (< 0.01).
         let b = vec![1.0f32, 0.005, 0.0, 0.0];
         let a = vec![1.0f32, 0.0, 0.005, 0.0];
-        let m = run(&a, &b, 4, 1);
+        let opts = Options {
+            lit_threshold: 0.01,
+            silhouette_threshold: 0.001,
+        };
+        let m = compare(&img(4, 1, &a), &img(4, 1, &b), None, &opts).unwrap();
         assert_eq!((m.lit_test, m.lit_ref, m.lit_both), (1, 1, 1));
         assert_eq!(m.mean_rel_err, 0.0);
         assert_eq!(

@@ -15,6 +15,7 @@ The conventions it matches are listed in ``validation/README.md``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -29,7 +30,7 @@ from scene import Scene, SceneError, load_scene  # noqa: E402
 
 # Samples per Mitsuba pass in the vectorised (LLVM) variants: the wavefront holds one lane per
 # sample, so large images at high spp are split into passes with their own seeds and averaged.
-PASS_SAMPLES = 1 << 22
+PASS_SAMPLES = 1 << 23
 
 LLVM19_CANDIDATES = [
     "/usr/lib/x86_64-linux-gnu/libLLVM-19.so",
@@ -220,6 +221,12 @@ def write_outputs(out: Path, sc: Scene, img: np.ndarray, meta: dict) -> None:
     os.replace(tmp_js, js)
 
 
+def pass_seed(seed: int, k: int) -> int:
+    """A 32-bit Mitsuba seed for pass `k` of a render seeded with `seed` (any size)."""
+    h = hashlib.sha256(f"{seed}:{k}".encode()).digest()
+    return int.from_bytes(h[:4], "little")
+
+
 def render_one(
     mi, dr, sc: Scene, spp: int, seed: int, variant: str, sampler: str, scale: float | None
 ) -> tuple[np.ndarray, dict]:
@@ -230,13 +237,22 @@ def render_one(
     scene = mi.load_dict(scene_dict(mi, sc, sampler, scale))
     t_load = time.perf_counter() - t0
     w, h = sc.camera.width, sc.camera.height
-    per_pass = spp if variant.startswith("scalar") else max(1, min(spp, PASS_SAMPLES // (w * h)))
+    if variant.startswith("scalar"):
+        per_pass = spp
+    else:
+        # A power of four dividing spp where it can: the multijitter sampler stratifies a
+        # square count as it is, but rounds others up (32 becomes 35), which would make the
+        # passes' sample counts differ from the ones asked for.
+        budget = max(1, PASS_SAMPLES // (w * h))
+        per_pass = 1
+        while per_pass * 4 <= min(budget, spp) and spp % (per_pass * 4) == 0:
+            per_pass *= 4
     acc = np.zeros((h, w), dtype=np.float64)
     done, k = 0, 0
     t1 = time.perf_counter()
     while done < spp:
         n = min(per_pass, spp - done)
-        img = np.array(mi.render(scene, seed=seed * 65536 + k, spp=n), dtype=np.float64)
+        img = np.array(mi.render(scene, seed=pass_seed(seed, k), spp=n), dtype=np.float64)
         if img.shape[:2] != (h, w):
             raise RuntimeError(f"Mitsuba returned an image of shape {img.shape}, expected {(h, w)}")
         acc += img.mean(axis=2) * n  # the three channels are equal: grey spectra throughout

@@ -25,11 +25,11 @@ struct Cli {
     #[arg(long, value_name = "IMAGE")]
     mask: Option<PathBuf>,
     /// Lit threshold (pixels entering the relative errors), relative to the reference's peak
-    /// [default: the kind's, else 0.01].
+    /// [default: the kind's, else 0.02].
     #[arg(long)]
     lit_threshold: Option<f64>,
     /// Silhouette threshold (pixels entering the IoU), relative to the reference's peak
-    /// [default: the kind's, else 0.001].
+    /// [default: the kind's, else 0.02].
     #[arg(long)]
     silhouette_threshold: Option<f64>,
     /// Tolerances file (TOML, `[kinds.NAME]` tables); needs --kind.
