@@ -284,8 +284,8 @@ fn local_medians(s1: &TriMesh, ratios: &[f64]) -> Vec<f64> {
 }
 
 /// Largest number of rings the relaxed region grows by, and of smoothing steps.
-const MAX_RINGS: u32 = 16;
-const MAX_ITERATIONS: u32 = 256;
+const MAX_RINGS: u32 = 8;
+const MAX_ITERATIONS: u32 = 64;
 
 /// Detects faces torn by the projection and smooths the displacement `P − S1` over them, the
 /// rest of the field held fixed.
@@ -294,8 +294,8 @@ const MAX_ITERATIONS: u32 = 256;
 /// ([`MorphOptions::stretch_limit`]). The jump across a tear can span many faces of S1 (at
 /// 67P's neck, a few tenths of the size against edges of a hundredth), so the region grows by
 /// `max(relax_rings, ⌈jump / median edge⌉)` rings (the jump: the median longest edge of the
-/// torn faces; at most 16 rings) and is smoothed with `max(relax_iterations, rings²)`
-/// Gauss–Seidel Laplacian steps (at most 256), enough for the displacement to spread over the
+/// torn faces; at most 8 rings) and is smoothed with `max(relax_iterations, rings²)`
+/// Gauss–Seidel Laplacian steps (at most 64), enough for the displacement to spread over the
 /// region rather than stay a wall, while the rest of S2's shape is kept. Returns (torn faces,
 /// relaxed vertices, faces still stretched beyond the limit against the medians measured
 /// before relaxation).
