@@ -33,7 +33,7 @@ seed = 1
 [camera]
 resolution = [1024, 1024]
 fov_deg = 10.0
-position = [0.0, -4.0, 0.0]
+position = [0.0, -3.2, 0.0]
 look_at_com = true
 up = [0.0, 0.0, 1.0]
 [sun]
