@@ -76,8 +76,8 @@ fn transpose(src: &[Complex64], dst: &mut [Complex64], rows: usize, cols: usize)
 
 /// The process-wide plan for a `height × width` transform.
 pub fn plan(height: usize, width: usize) -> Arc<Fft2> {
-    static CACHE: OnceLock<Mutex<(FftPlanner<f64>, HashMap<(usize, usize), Arc<Fft2>>)>> =
-        OnceLock::new();
+    type Plans = (FftPlanner<f64>, HashMap<(usize, usize), Arc<Fft2>>);
+    static CACHE: OnceLock<Mutex<Plans>> = OnceLock::new();
     let cache = CACHE.get_or_init(|| Mutex::new((FftPlanner::new(), HashMap::new())));
     let mut guard = cache.lock().unwrap_or_else(|e| e.into_inner());
     let (planner, plans) = &mut *guard;
@@ -93,7 +93,7 @@ pub fn fast_len(n: usize) -> usize {
     loop {
         let mut k = m;
         for p in [2, 3, 5] {
-            while k % p == 0 {
+            while k.is_multiple_of(p) {
                 k /= p;
             }
         }

@@ -19,6 +19,14 @@ pub struct SidecarSun {
     pub azimuth_deg: Option<f64>,
 }
 
+/// The body model as recorded in a sidecar (only its volume is used).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SidecarModel {
+    pub file: Option<String>,
+    /// Enclosed volume, cubic scene units.
+    pub volume: Option<f64>,
+}
+
 /// The sidecar fields the analysis reads.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sidecar {
@@ -34,6 +42,9 @@ pub struct Sidecar {
     pub range: Option<f64>,
     /// Apparent radius of the body's bounding sphere about its centre of mass.
     pub bounding_radius_px: Option<f64>,
+    /// Radius of the bounding sphere, scene units.
+    pub bounding_radius: Option<f64>,
+    pub model: Option<SidecarModel>,
     /// The body's radius in the scene's length unit, where a tool records it (not in §5).
     pub body_radius: Option<f64>,
 }
@@ -77,13 +88,23 @@ impl Sidecar {
         })
     }
 
-    /// The body's radius: `body_radius`, else the radius of the bounding sphere recovered from
+    /// The body's radius for the range estimate, the first recorded of: `body_radius`; the
+    /// radius of the sphere of the model's volume, `(3V / 4π)^{1/3}` (the apparent radius CLS and
+    /// EF measure is close to it); the bounding radius, recorded or recovered from
     /// `bounding_radius_px`, `range` and the focal length (`range · sin(atan(R_px / f))`).
     pub fn body_radius(&self) -> Option<f64> {
-        self.body_radius.or_else(|| {
+        let from_volume = || {
+            let v = self.model.as_ref()?.volume?;
+            (v > 0.0).then(|| (3.0 * v / (4.0 * std::f64::consts::PI)).cbrt())
+        };
+        let from_bounds = || {
             let (r_px, d, f) = (self.bounding_radius_px?, self.range?, self.focal_px()?);
             Some(d * (r_px / f).atan().sin())
-        })
+        };
+        self.body_radius
+            .or_else(from_volume)
+            .or(self.bounding_radius)
+            .or_else(from_bounds)
     }
 
     /// What the methods may know from this sidecar.
@@ -123,6 +144,10 @@ mod tests {
         assert_eq!(ctx.f_px, Some(5852.0));
         let r = ctx.body_radius.unwrap();
         assert!((r - 20.0 * (292.6f64 / 5852.0).atan().sin()).abs() < 1e-12);
+        let with_volume =
+            r#"{"model": {"file": "x.obj", "volume": 33.510321638291124}, "bounding_radius": 3.0}"#;
+        let s = Sidecar::from_json(with_volume, Path::new("x.json")).unwrap();
+        assert!((s.body_radius().unwrap() - 2.0).abs() < 1e-12);
         assert!(Sidecar::from_json("{", Path::new("x.json")).is_err());
         assert_eq!(
             sidecar_path(Path::new("a/b.png")),

@@ -1,6 +1,8 @@
 //! The four methods on synthetic images with known answers, all made here: anti-aliased uniform
 //! discs and ellipses, and closed-form Lambertian spheres (orthographic: a distant observer).
 
+#![allow(clippy::too_many_arguments)]
+
 use analysis::methods::{Context, Method, Options, by_name};
 use analysis::{AnalysisError, Image, Lighting};
 
@@ -122,10 +124,11 @@ fn uniform_discs_and_ellipses_every_method_within_005_px() {
                 e.u,
                 e.v
             );
-            if a == b && name != "cls-bin" && name != "cls" {
-                if let Some(r) = e.radius_px {
-                    assert!((r - a).abs() < 0.05 * a, "{name} radius {r} vs {a}");
-                }
+            // EF's radius of a disc is its radius (CLS's templates are limb-darkened, so its
+            // best sphere for a uniform disc is larger).
+            if a == b && name == "ef" {
+                let r = e.radius_px.unwrap();
+                assert!((r - a).abs() < 0.05, "{name} radius {r} vs {a}");
             }
         }
     }
@@ -249,4 +252,86 @@ fn blank_saturated_and_border_touching_images_are_refused() {
         method("cls").estimate(&disc, &Context::default()),
         Err(AnalysisError::MissingLighting)
     ));
+}
+
+/// Deterministic Gaussian noise (Box–Muller on a 64-bit LCG).
+fn add_noise(img: &Image, sigma: f32, offset: f32, seed: u64) -> Image {
+    let mut s = seed;
+    let mut uniform = move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    Image {
+        width: img.width,
+        height: img.height,
+        data: img
+            .data
+            .iter()
+            .map(|&x| {
+                let g =
+                    (-2.0 * uniform().ln()).sqrt() * (2.0 * std::f64::consts::PI * uniform()).cos();
+                (x + offset + sigma * g as f32).round().clamp(0.0, 255.0)
+            })
+            .collect(),
+    }
+}
+
+#[test]
+fn noisy_8_bit_sphere_with_a_background() {
+    let (cu, cv, r, phase, az) = (250.6, 262.2, 150.0, 60.0, 75.0);
+    let clean = quantise(&sphere_image(512, 512, cu, cv, r, phase, az, 4), 220.0);
+    let img = add_noise(&clean, 3.0, 12.0, 99);
+    let ctx = lit(phase, az);
+    for (name, tol) in [("cls", 1.0), ("cls-bin", 1.5), ("ef", 1.0)] {
+        let e = method(name).estimate(&img, &ctx).unwrap();
+        let err = (e.u - cu).hypot(e.v - cv);
+        println!(
+            "{name:8} noisy α=60°: {err:.3} px, radius {:?}",
+            e.radius_px
+        );
+        assert!(err < tol, "{name}: {err}");
+    }
+    // A threshold above the noise (background + 5σ) takes the noise's pull toward the frame
+    // centre away: CoB on the noisy image then agrees with CoB on the noiseless one.
+    let cob = by_name(
+        "cob",
+        &Options {
+            background: Some(12.0 + 15.0),
+        },
+    )
+    .unwrap();
+    let noisy = cob.estimate(&img, &ctx).unwrap();
+    let offset = Image {
+        data: clean.data.iter().map(|&x| x + 12.0).collect(),
+        ..clean.clone()
+    };
+    let quiet = cob.estimate(&offset, &ctx).unwrap();
+    let miss = (noisy.u - quiet.u).hypot(noisy.v - quiet.v);
+    println!("cob noisy vs noiseless, background subtracted: {miss:.3} px");
+    assert!(miss < 0.2, "{miss}");
+    let plain = method("cob").estimate(&img, &ctx).unwrap();
+    assert!(
+        (plain.u - quiet.u).hypot(plain.v - quiet.v) > 1.0,
+        "the unthresholded noise pulls"
+    );
+}
+
+#[test]
+fn a_body_too_small_for_an_outline_is_refused() {
+    // One lit pixel, as a distant body (or a star) gives.
+    let img = Image::from_fn(64, 64, |i, j| if (i, j) == (32, 31) { 200.0 } else { 0.0 });
+    let ctx = lit(30.0, 0.0);
+    assert!(method("cob").estimate(&img, &ctx).is_ok());
+    for name in ["cls", "ef"] {
+        let e = method(name).estimate(&img, &ctx);
+        assert!(
+            matches!(
+                e,
+                Err(AnalysisError::NoLimb(_) | AnalysisError::FitFailed(_))
+            ),
+            "{name}: {e:?}"
+        );
+    }
 }

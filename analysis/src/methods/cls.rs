@@ -11,7 +11,7 @@
 //!    quadric peak refinement; radius refined by parabolas over ±2 % and then ±0.5 %.
 //!
 //! In [`Mode::Binary`] both the image (Otsu threshold) and the templates (the same fraction of
-//! their peak) are binarised before correlating.
+//! the 99th percentile of their lit pixels) are binarised before correlating.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -117,8 +117,8 @@ impl Method for Cls {
     }
 
     fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate> {
-        let lighting = ctx.lighting.ok_or(AnalysisError::MissingLighting)?;
         let det = detect(image)?;
+        let lighting = ctx.lighting.ok_or(AnalysisError::MissingLighting)?;
         let delta = lighting.lit_fraction();
         if delta < 1e-3 {
             return Err(AnalysisError::NoLimb(format!(
@@ -135,7 +135,6 @@ impl Method for Cls {
 
         // The image the templates are compared with: background removed, or binarised.
         let bg = det.stats.background;
-        let peak = det.stats.max - bg;
         let margin = 2;
         let region = BBox {
             x0: det.bbox.x0.saturating_sub(margin),
@@ -144,7 +143,13 @@ impl Method for Cls {
             y1: (det.bbox.y1 + margin).min(image.height),
         };
         let otsu = otsu_threshold(image, region);
-        let level = ((otsu - bg) / peak) as f64;
+        // Binarised templates are cut at the same fraction of their bright level (the 99th
+        // percentile of the lit pixels, robust to noise in the peak) as the image is.
+        let lit: Vec<f32> = (region.y0..region.y1)
+            .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
+            .filter(|&x| x > det.detect_threshold)
+            .collect();
+        let level = ((otsu - bg) / (bright_level(lit) - bg)) as f64;
         // Crop with room for the largest template anywhere over the body (and a walk around it);
         // pixels beyond the image are background (0).
         let r_max = r0 * (LOG_STEP * HALF_STEPS as f64).exp();
@@ -207,7 +212,7 @@ impl Method for Cls {
         let k_best = (0..peaks.len())
             .max_by(|&a, &b| peaks[a].2.total_cmp(&peaks[b].2))
             .expect("non-empty family");
-        if !(peaks[k_best].2 > 0.0) {
+        if peaks[k_best].2.is_nan() || peaks[k_best].2 <= 0.0 {
             return Err(AnalysisError::FitFailed(
                 "no template correlates with the image".into(),
             ));
@@ -250,10 +255,22 @@ impl Method for Cls {
     }
 }
 
-/// Sets template pixels to 1 above `level` times the template's peak, else 0.
+/// Quantile of the lit pixels used as their bright level.
+const BRIGHT_QUANTILE: f64 = 0.99;
+
+/// The [`BRIGHT_QUANTILE`] quantile of `values` (0 when empty).
+fn bright_level(mut values: Vec<f32>) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let k = ((BRIGHT_QUANTILE * values.len() as f64) as usize).min(values.len() - 1);
+    *values.select_nth_unstable_by(k, f32::total_cmp).1
+}
+
+/// Sets template pixels to 1 above `level` times the bright level of its lit pixels, else 0.
 fn binarise_template(t: &mut Image, level: f64) {
-    let (_, max) = t.min_max();
-    let cut = (level * max as f64) as f32;
+    let bright = bright_level(t.data.iter().copied().filter(|&x| x > 0.0).collect());
+    let cut = (level * bright as f64) as f32;
     for x in &mut t.data {
         *x = (*x > cut) as u8 as f32;
     }
@@ -299,7 +316,7 @@ struct Fine<'a> {
     work: DirectImage,
     origin: (isize, isize),
     lighting: &'a Lighting,
-    /// Binarisation level (fraction of the template's peak) in binary mode.
+    /// In binary mode, the binarisation level as a fraction of the bright level.
     binary: Option<f64>,
 }
 

@@ -49,7 +49,7 @@ pub(crate) fn weighted_centroid(
         sx += rx;
         sy += rw * (j as f64 + 0.5);
     }
-    if !(sw > 0.0) {
+    if sw.is_nan() || sw <= 0.0 {
         return Err(AnalysisError::Blank);
     }
     Ok(Estimate {

@@ -12,8 +12,10 @@
 //! 3. Keep the lit limb: with the lighting known and α > 0, the points are rotated so that the
 //!    projected light vector is vertical, and only points whose outward normal faces the Sun
 //!    (within 80°) are kept; terminator points, whose normals face away, are dropped.
-//! 4. Halíř–Flusser direct least-squares ellipse fit; the centre is the estimate, the mean of
-//!    the semi-axes the radius.
+//! 4. Halíř–Flusser direct least-squares ellipse fit, repeated without the points farther than
+//!    3 robust standard deviations from it (noise specks, stray terminator points), then once more
+//!    with each point re-placed along the fitted ellipse's normal; the centre is the estimate, the
+//!    mean of the semi-axes the radius.
 
 use super::{Context, Estimate, Method};
 use crate::ellipse::{Ellipse, fit_ellipse};
@@ -95,18 +97,18 @@ impl Ef {
     /// The points are placed twice: first with edge normals from the image gradient, then with
     /// the normals of the first fit (the shading gradient tilts the first ones), and refitted.
     pub fn fit(&self, image: &Image, ctx: &Context) -> Result<(Ellipse, Vec<EdgePoint>)> {
-        let mut points = self.limb_points(image, ctx)?;
+        let points = self.limb_points(image, ctx)?;
         let sun = ctx.lighting.map_or([0.0, -1.0], |l| l.image_direction());
-        let mut ellipse = fit_sun_up(&points, sun)?;
-        points = points
+        let (mut ellipse, mut points) = fit_trimmed(points, sun)?;
+        let relocated: Vec<EdgePoint> = points
             .iter()
             .filter_map(|p| {
                 let (nx, ny) = ellipse_normal(&ellipse, p.x, p.y);
                 EdgePoint::locate(p.scan, nx, ny)
             })
             .collect();
-        if points.len() >= MIN_POINTS {
-            ellipse = fit_sun_up(&points, sun)?;
+        if relocated.len() >= MIN_POINTS {
+            (ellipse, points) = fit_trimmed(relocated, sun)?;
         }
         let size = (image.width.max(image.height)) as f64;
         if !(ellipse.a < 4.0 * size && ellipse.cx.is_finite() && ellipse.cy.is_finite()) {
@@ -181,6 +183,43 @@ impl Ef {
         }
         Ok(points)
     }
+}
+
+/// Fits an ellipse, then drops points farther from it than 3 robust standard deviations of the
+/// distances (at least 0.5 px) and refits, until no point is dropped (at most 6 rounds).
+fn fit_trimmed(mut points: Vec<EdgePoint>, sun: [f64; 2]) -> Result<(Ellipse, Vec<EdgePoint>)> {
+    let mut ellipse = fit_sun_up(&points, sun)?;
+    for _ in 0..6 {
+        let dist: Vec<f64> = points
+            .iter()
+            .map(|p| ellipse_distance(&ellipse, p.x, p.y))
+            .collect();
+        let mut sorted = dist.clone();
+        sorted.sort_by(f64::total_cmp);
+        let cut = (3.0 * 1.4826 * sorted[sorted.len() / 2]).max(0.5);
+        let kept: Vec<EdgePoint> = points
+            .iter()
+            .zip(&dist)
+            .filter(|&(_, &d)| d <= cut)
+            .map(|(p, _)| *p)
+            .collect();
+        if kept.len() == points.len() || kept.len() < MIN_POINTS {
+            break;
+        }
+        points = kept;
+        ellipse = fit_sun_up(&points, sun)?;
+    }
+    Ok((ellipse, points))
+}
+
+/// Approximate distance from `(x, y)` to the ellipse (Sampson: `|F| / |∇F|`).
+fn ellipse_distance(e: &Ellipse, x: f64, y: f64) -> f64 {
+    let (s, c) = e.angle.sin_cos();
+    let (dx, dy) = (x - e.cx, y - e.cy);
+    let (p, q) = ((c * dx + s * dy) / e.a, (-s * dx + c * dy) / e.b);
+    let f = p * p + q * q - 1.0;
+    let g = 2.0 * ((p / e.a).powi(2) + (q / e.b).powi(2)).sqrt();
+    if g > 0.0 { f.abs() / g } else { f64::INFINITY }
 }
 
 /// Fits an ellipse to the points rotated so that the light vector `sun` points to image up
@@ -431,6 +470,7 @@ pub fn limb_edge(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
 
 /// Least-squares coefficients from the normal equations `A x = b` (`A` symmetric positive
 /// semi-definite), dropping directions that the data do not determine.
+#[allow(clippy::needless_range_loop)]
 fn solve_spd(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
     let scale = a[0][0].max(a[1][1]).max(a[2][2]);
     let mut x = [0.0; 3];
