@@ -20,6 +20,19 @@ use renderer::sampling::PixelSampler;
 use renderer::scene::SceneSpec;
 use renderer::world::World;
 
+/// CPU seconds (user + system) this process has used, from `/proc/self/stat` (Linux); the
+/// machines are shared, so per-CPU-second rates are quoted beside wall-clock ones.
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name (which is in parentheses): utime is the 12th, stime 13th.
+    let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
+    let f: Vec<f64> = rest.split_whitespace().map(|x| x.parse().unwrap_or(0.0)).collect();
+    if f.len() < 13 {
+        return f64::NAN;
+    }
+    (f[11] + f[12]) / 100.0 // clock ticks (USER_HZ = 100 on Linux)
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
@@ -150,8 +163,8 @@ fn main() {
     }
 
     println!(
-        "{:<22} {:>9} {:>9} {:>9} {:>12} {:>10} {:>10} {:>7}",
-        "1024² 16 spp", "render s", "trav. s", "Mrays", "Mrays/s", "hit Mr/s", "trav Mr/s", "ratio"
+        "{:<22} {:>9} {:>9} {:>8} {:>9} {:>10} {:>12} {:>10} {:>7}",
+        "1024² 16 spp", "render s", "trav. s", "Mrays", "Mrays/s", "hit Mr/s", "hit Mr/cpu-s", "trav Mr/s", "ratio"
     );
     for &(phase, bounces) in &[(0.0, 1u32), (60.0, 1), (0.0, 3), (60.0, 3)] {
         let spec = SceneSpec::parse(
@@ -164,28 +177,31 @@ fn main() {
             unreachable!()
         };
         let mut render_times = Vec::new();
+        let mut render_cpu = Vec::new();
         let mut trav_times = Vec::new();
         let mut stats = RayStats::default();
         let mut trav_stats = RayStats::default();
         for _ in 0..3 {
-            let t = Instant::now();
+            let (t, c) = (Instant::now(), cpu_seconds());
             let img = render(&world, 16, Layers::default(), &|_| {});
             render_times.push(t.elapsed().as_secs_f64());
+            render_cpu.push(cpu_seconds() - c);
             stats = img.stats;
             let t = Instant::now();
             trav_stats = traverse_only(&world, bvh, 16, bounces);
             trav_times.push(t.elapsed().as_secs_f64());
         }
-        let (tr, tt) = (median(render_times), median(trav_times));
+        let (tr, tt, tc) = (median(render_times), median(trav_times), median(render_cpu));
         let name = format!("phase {phase:>3}°, {} bounce(s)", bounces);
         println!(
-            "{:<22} {:>9.3} {:>9.3} {:>9.2} {:>12.2} {:>10.2} {:>10.2} {:>7.2}",
+            "{:<22} {:>9.3} {:>9.3} {:>8.2} {:>9.2} {:>10.2} {:>12.2} {:>10.2} {:>7.2}",
             name,
             tr,
             tt,
             stats.total() as f64 / 1e6,
             stats.total() as f64 / tr / 1e6,
             stats.camera_hits as f64 / tr / 1e6,
+            stats.camera_hits as f64 / tc / 1e6,
             trav_stats.total() as f64 / tt / 1e6,
             tr / tt
         );

@@ -289,7 +289,7 @@ fn base_name(spec: &CubeSpec, i: usize, analog: bool) -> String {
 
 /// Version of the construction, part of every recipe hash: bump it whenever a change of the
 /// code changes the models, so that resumed runs rebuild them.
-pub const RECIPE_VERSION: u32 = 4;
+pub const RECIPE_VERSION: u32 = 5;
 
 fn recipe_hash(spec: &CubeSpec, inputs: &[BaseInput], m: &ModelPlan) -> String {
     let recipe = match m.kind {

@@ -140,7 +140,7 @@ impl TriMesh {
             vertices.extend(
                 m.positions
                     .chunks_exact(3)
-                    .map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)),
+                    .map(|p| DVec3::new(p[0], p[1], p[2])),
             );
             faces.extend(
                 m.indices
