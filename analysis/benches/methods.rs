@@ -44,6 +44,14 @@ fn bench(c: &mut Criterion) {
             b.iter(|| black_box(m.estimate(black_box(&img), &ctx)))
         });
     }
+    // A fresh CLS for every image: no cached template spectra, as in a study whose images all
+    // differ in lighting or size.
+    group.bench_function("cls (cold cache)", |b| {
+        b.iter(|| {
+            let m = by_name("cls", &Options::default()).unwrap();
+            black_box(m.estimate(black_box(&img), &ctx))
+        })
+    });
     let four: Vec<_> = ["cob", "iwc", "cls", "ef"]
         .iter()
         .map(|n| by_name(n, &Options::default()).unwrap())

@@ -1,4 +1,5 @@
-//! Reading and writing single-channel images: PNG (8/16-bit) and OpenEXR (channel `Y`, else `R`).
+//! Reading and writing single-channel images: PNG (8/16-bit), JPEG (read only, as a sensor may
+//! compress), and OpenEXR (channel `Y`, else `R`).
 //!
 //! Pixel values are kept in the file's own units: digital numbers for PNG (0–255 or 0–65535),
 //! radiance for EXR. Every method is invariant to a scale of the intensities, so no
@@ -101,9 +102,9 @@ impl Image {
     }
 }
 
-/// Reads a PNG (8- or 16-bit, grey or colour: colour is reduced to Rec. 709 luma) or an EXR
-/// (channel `Y`, else `R`, of the first layer) into an [`Image`]. The format follows the extension
-/// (`.png`, `.exr`, case-insensitive).
+/// Reads a PNG (8- or 16-bit) or JPEG (grey or colour: colour is reduced to Rec. 709 luma) or an
+/// EXR (channel `Y`, else `R`, of the first layer) into an [`Image`]. The format follows the
+/// extension (`.png`, `.jpg`/`.jpeg`, `.exr`, case-insensitive).
 pub fn read_image(path: &Path) -> Result<Image> {
     let ext = path
         .extension()
@@ -111,16 +112,16 @@ pub fn read_image(path: &Path) -> Result<Image> {
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
     match ext.as_str() {
-        "png" => read_png(path),
+        "png" | "jpg" | "jpeg" => read_raster(path),
         "exr" => read_exr(path),
         _ => Err(AnalysisError::Unsupported {
             path: path.to_owned(),
-            message: "expected a .png or .exr file".into(),
+            message: "expected a .png, .jpg or .exr file".into(),
         }),
     }
 }
 
-fn read_png(path: &Path) -> Result<Image> {
+fn read_raster(path: &Path) -> Result<Image> {
     use image::DynamicImage as D;
     let reader = image::ImageReader::open(path).map_err(|e| AnalysisError::io(path, e))?;
     let decoded = reader.decode().map_err(|e| AnalysisError::Decode {
@@ -157,7 +158,7 @@ fn read_png(path: &Path) -> Result<Image> {
         other => {
             return Err(AnalysisError::Unsupported {
                 path: path.to_owned(),
-                message: format!("PNG colour type {:?}", other.color()),
+                message: format!("colour type {:?}", other.color()),
             });
         }
     };
@@ -278,6 +279,18 @@ mod tests {
         let img = Image::from_fn(7, 5, |i, j| (i * 9000 + j) as f32);
         write_png(&img, &p, 16).unwrap();
         assert_eq!(read_image(&p).unwrap(), img);
+    }
+
+    #[test]
+    fn reads_jpeg() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.jpg");
+        image::GrayImage::from_fn(16, 8, |_, _| image::Luma([200u8]))
+            .save_with_format(&p, image::ImageFormat::Jpeg)
+            .unwrap();
+        let img = read_image(&p).unwrap();
+        assert_eq!((img.width, img.height), (16, 8));
+        assert!(img.data.iter().all(|&x| (x - 200.0).abs() <= 2.0));
     }
 
     #[test]

@@ -210,6 +210,59 @@ fn lambertian_spheres_at_phase_0_to_150() {
     println!("worst: {:?}", ALL.iter().zip(worst).collect::<Vec<_>>());
 }
 
+/// A sphere on the boresight of a pinhole camera (focal length `f` px), its limb of radius `r` px
+/// centred at `(cu, cv)`: each sub-sample's ray is intersected with the sphere.
+fn perspective_sphere(size: usize, cu: f64, cv: f64, r: f64, f: f64, phase: f64, az: f64) -> Image {
+    let (sa, ca) = phase.to_radians().sin_cos();
+    let (sz, cz) = az.to_radians().sin_cos();
+    let sun = [sa * cz, -sa * sz, -ca];
+    // Unit radius, centre at distance d: tan(angular radius) = r / f.
+    let d = 1.0 / (r / f).atan().sin();
+    render(size, size, 8, |x, y| {
+        let ray = [x - cu, y - cv, f];
+        let len = (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
+        let ray = ray.map(|c| c / len);
+        // |t·ray − (0, 0, d)|² = 1
+        let b = ray[2] * d;
+        let disc = b * b - (d * d - 1.0);
+        if disc <= 0.0 {
+            return 0.0;
+        }
+        let t = b - disc.sqrt();
+        let n = [t * ray[0], t * ray[1], t * ray[2] - d];
+        (n[0] * sun[0] + n[1] * sun[1] + n[2] * sun[2]).max(0.0)
+    })
+}
+
+#[test]
+fn perspective_spheres_with_a_known_focal_length() {
+    // Distance / radius = 20, as in the example scenes: orthographic templates would miss by up
+    // to ~1 px; with the focal length CLS's templates are seen in perspective too.
+    let (cu, cv, r, f) = (256.0, 256.0, 146.5, 2926.0);
+    for (phase, az) in [(30.0, 30.0), (90.0, 200.0), (135.0, -60.0)] {
+        let img = perspective_sphere(512, cu, cv, r, f, phase, az);
+        let ctx = Context {
+            lighting: Some(Lighting::new(phase, az)),
+            f_px: Some(f),
+            body_radius: Some(1.0),
+        };
+        for name in ["cls", "ef"] {
+            let e = method(name).estimate(&img, &ctx).unwrap();
+            let err = (e.u - cu).hypot(e.v - cv);
+            let range = e.range(&ctx).unwrap();
+            let true_range = 1.0 / (r / f).atan().sin();
+            println!(
+                "{name:8} perspective α={phase}: {err:.3} px, range {range:.4} (true {true_range:.4})"
+            );
+            assert!(err < 0.5, "{name} at {phase}°: {err}");
+            assert!(
+                (range - true_range).abs() < 0.01 * true_range,
+                "{name}: range {range}"
+            );
+        }
+    }
+}
+
 #[test]
 fn eight_bit_sphere() {
     let (cu, cv, r) = (300.4, 211.7, 120.0);

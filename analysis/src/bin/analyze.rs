@@ -1,6 +1,6 @@
 //! `analyze IMAGE... [--methods cob,iwc,cls,ef] [--json | --csv] [--phase-deg A --azimuth-deg Z]`
 //!
-//! Runs centroiding methods on PNG (8/16-bit) or EXR images and prints one result per image and
+//! Runs centroiding methods on PNG (8/16-bit), JPEG or EXR images and prints one result per image and
 //! method (CONVENTIONS §6). Each image's sidecar (same stem, `.json`) gives the lighting, the
 //! focal length, the body's size and the true centre; command-line values override it.
 
@@ -27,7 +27,8 @@ use analysis::{Lighting, read_image};
                   is non-zero only when an image or sidecar cannot be read."
 )]
 struct Args {
-    /// Images to analyse (.png 8/16-bit, .exr); each one's sidecar NAME.json is read if present.
+    /// Images to analyse (.png 8/16-bit, .jpg, .exr); each one's sidecar NAME.json is read if
+    /// present.
     #[arg(required = true)]
     images: Vec<PathBuf>,
     /// Comma-separated methods to run.

@@ -10,6 +10,9 @@
 //!    current sub-pixel estimate, NCC evaluated directly over a small window of placements,
 //!    quadric peak refinement; radius refined by parabolas over ±2 % and then ±0.5 %.
 //!
+//! With the focal length known (`Context::f_px`) the templates are the sphere seen through the
+//! pinhole on the boresight, else from infinitely far away.
+//!
 //! In [`Mode::Binary`] both the image (Otsu threshold) and the templates (the same fraction of
 //! the 99th percentile of their lit pixels) are binarised before correlating.
 
@@ -26,7 +29,7 @@ use crate::ncc::{
     DirectImage, PreparedImage, PreparedTemplate, ZeroMean, ncc_maps, parabola_vertex, refine_peak,
 };
 use crate::segment::{BBox, detect, otsu_threshold};
-use crate::sphere::lambert_sphere;
+use crate::sphere::{Projection, lambert_sphere_seen};
 
 /// Grey-level or binarised correlation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -52,6 +55,7 @@ struct TemplateKey {
     phase_e4: i64,
     azimuth_e4: i64,
     level_e4: i64,
+    f_e4: i64,
     size: usize,
     fft: (usize, usize),
 }
@@ -74,6 +78,7 @@ impl Cls {
         &self,
         key: TemplateKey,
         radius: f64,
+        projection: Projection,
         lighting: &Lighting,
         level: f64,
     ) -> Arc<PreparedTemplate> {
@@ -86,12 +91,13 @@ impl Cls {
             return t.clone();
         }
         let half = key.size as f64 / 2.0;
-        let mut t = lambert_sphere(
+        let mut t = lambert_sphere_seen(
             key.size,
             key.size,
             half,
             half,
             radius,
+            projection,
             lighting,
             SUPERSAMPLE,
         );
@@ -184,6 +190,17 @@ impl Method for Cls {
         let coarse = downsample(&work, (ox, oy), s, (cx0, cy0), size);
         let prepared = PreparedImage::new(&coarse);
         let quant = |x: f64| (x * 1e4).round() as i64;
+        // With a known focal length the templates are seen in perspective (on the boresight).
+        let projection = ctx
+            .f_px
+            .filter(|f| *f > 0.0)
+            .map_or(Projection::Orthographic, |f_px| Projection::Perspective {
+                f_px,
+            });
+        let coarse_projection = match projection {
+            Projection::Perspective { f_px } => Projection::Perspective { f_px: f_px / sf },
+            other => other,
+        };
         let radii: Vec<f64> = (-HALF_STEPS..=HALF_STEPS)
             .map(|k| r0 * (LOG_STEP * k as f64).exp())
             .collect();
@@ -195,6 +212,7 @@ impl Method for Cls {
                     radius_e4: quant(r / sf),
                     phase_e4: quant(lighting.phase_deg),
                     azimuth_e4: quant(lighting.azimuth_deg),
+                    f_e4: ctx.f_px.map_or(0, |f| quant(f / sf)),
                     level_e4: if self.mode == Mode::Binary {
                         quant(level)
                     } else {
@@ -203,7 +221,7 @@ impl Method for Cls {
                     size: size_c,
                     fft: prepared.fft_size(),
                 };
-                self.coarse_template(key, r / sf, &lighting, level)
+                self.coarse_template(key, r / sf, coarse_projection, &lighting, level)
             })
             .collect();
         let refs: Vec<&PreparedTemplate> = templates.iter().map(|t| &**t).collect();
@@ -232,6 +250,7 @@ impl Method for Cls {
         let fine = Fine {
             work: DirectImage::new(work),
             origin: (ox, oy),
+            projection,
             lighting: &lighting,
             binary: (self.mode == Mode::Binary).then_some(level),
         };
@@ -315,6 +334,7 @@ struct Fine<'a> {
     /// The compared image (a crop), whose pixel `(0, 0)` is the absolute pixel `origin`.
     work: DirectImage,
     origin: (isize, isize),
+    projection: Projection,
     lighting: &'a Lighting,
     /// In binary mode, the binarisation level as a fraction of the bright level.
     binary: Option<f64>,
@@ -325,12 +345,13 @@ impl Fine<'_> {
     fn template(&self, radius: f64, fu: f64, fv: f64) -> (ZeroMean, isize) {
         let half = (radius + 3.0).ceil() as isize;
         let size = 2 * half as usize + 1;
-        let mut t = lambert_sphere(
+        let mut t = lambert_sphere_seen(
             size,
             size,
             half as f64 + fu,
             half as f64 + fv,
             radius,
+            self.projection,
             self.lighting,
             SUPERSAMPLE,
         );
