@@ -26,7 +26,10 @@ fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
     // Fields after the command name (which is in parentheses): utime is the 12th, stime 13th.
     let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
-    let f: Vec<f64> = rest.split_whitespace().map(|x| x.parse().unwrap_or(0.0)).collect();
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .map(|x| x.parse().unwrap_or(0.0))
+        .collect();
     if f.len() < 13 {
         return f64::NAN;
     }
@@ -125,6 +128,53 @@ fn face_normal_and_position(world: &World, face: u32, position: Vec3A) -> (Vec3A
     }
 }
 
+/// Closest-hit throughput for camera rays that all hit: a 256×256 window on the middle of
+/// the body, 16 rays per pixel.
+fn primary_hits_only(mesh_line: &str) {
+    let spec = SceneSpec::parse(
+        &scene(mesh_line, 0.0, 1),
+        std::path::Path::new("bench.toml"),
+    )
+    .unwrap();
+    let world = World::new(spec).unwrap();
+    let renderer::geometry::body::Shape::Mesh { bvh, .. } = &world.body.shape else {
+        unreachable!()
+    };
+    let cam = &world.camera;
+    let origin = to_f32(cam.position);
+    let (mut wall, mut cpu, mut hits) = (Vec::new(), Vec::new(), 0u64);
+    for _ in 0..5 {
+        let (t, c) = (Instant::now(), cpu_seconds());
+        hits = (384..640u32)
+            .into_par_iter()
+            .map(|row| {
+                let mut n = 0u64;
+                for col in 384..640u32 {
+                    let sampler = PixelSampler::new(1, col, row, 16);
+                    for k in 0..16 {
+                        let p = sampler.get_2d(k, 0);
+                        let d = to_f32(
+                            cam.ray_direction(col as f64 + p.x as f64, row as f64 + p.y as f64),
+                        );
+                        n += bvh.closest_hit(origin, d, 0.0, f32::INFINITY).is_some() as u64;
+                    }
+                }
+                n
+            })
+            .sum();
+        wall.push(t.elapsed().as_secs_f64());
+        cpu.push(cpu_seconds() - c);
+    }
+    let (w, c) = (median(wall), median(cpu));
+    println!(
+        "primary rays, {:.1} M of which {:.0} % hit: {:.2} Mrays/s wall, {:.2} Mrays per CPU-second",
+        256.0 * 256.0 * 16.0 / 1e6,
+        hits as f64 / (256.0 * 256.0 * 16.0) * 100.0,
+        hits as f64 / w / 1e6,
+        hits as f64 / c / 1e6
+    );
+}
+
 fn main() {
     let shapes = std::env::var_os("SHAPECUBE_SHAPES_DIR")
         .map(PathBuf::from)
@@ -162,9 +212,18 @@ fn main() {
         );
     }
 
+    primary_hits_only(&mesh_line);
     println!(
         "{:<22} {:>9} {:>9} {:>8} {:>9} {:>10} {:>12} {:>10} {:>7}",
-        "1024² 16 spp", "render s", "trav. s", "Mrays", "Mrays/s", "hit Mr/s", "hit Mr/cpu-s", "trav Mr/s", "ratio"
+        "1024² 16 spp",
+        "render s",
+        "trav. s",
+        "Mrays",
+        "Mrays/s",
+        "hit Mr/s",
+        "hit Mr/cpu-s",
+        "trav Mr/s",
+        "ratio"
     );
     for &(phase, bounces) in &[(0.0, 1u32), (60.0, 1), (0.0, 3), (60.0, 3)] {
         let spec = SceneSpec::parse(
