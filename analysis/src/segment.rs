@@ -13,8 +13,8 @@ pub struct Stats {
     /// Median of the frame's rim (its outer 4 rows and columns): the background level, as long
     /// as the body covers less than half the rim.
     pub background: f32,
-    /// Noise standard deviation from the rim's median absolute deviation (`1.4826 · MAD`); 0 for
-    /// a noiseless image with a flat background.
+    /// Noise standard deviation of the rim: the larger of `1.4826 · MAD` and the spread from the
+    /// median to the 84th percentile; 0 for a noiseless image with a flat background.
     pub noise_sigma: f32,
 }
 
@@ -56,11 +56,14 @@ pub fn stats(image: &Image) -> Stats {
     } else {
         0.0
     };
+    // Quantised noise clipped at zero can leave more than half the rim at one value (MAD = 0):
+    // the one-sided spread up to the 84th percentile (σ for Gaussian noise) still sees it.
+    let upper = quantile_lower_edge(rim_values(), min, max, 0.8413) - median;
     Stats {
         min,
         max,
         background: median,
-        noise_sigma: 1.4826 * mad,
+        noise_sigma: (1.4826 * mad).max(upper),
     }
 }
 
@@ -334,6 +337,31 @@ mod tests {
                 y0: 12,
                 x1: 38,
                 y1: 28
+            }
+        );
+    }
+
+    #[test]
+    fn quantised_clipped_noise_is_noise() {
+        // A 12-bit sensor's dark frame in a 16-bit PNG: 60 % zeros, the rest one or two steps up,
+        // and a body in the middle.
+        let img = Image::from_fn(64, 64, |i, j| {
+            let (x, y) = (i as f32 - 32.0, j as f32 - 32.0);
+            if x * x + y * y < 100.0 {
+                40000.0
+            } else {
+                [0.0, 0.0, 0.0, 256.0, 512.0][(i * 7 + j * 13) % 5]
+            }
+        });
+        let d = detect(&img).unwrap();
+        assert!(d.stats.noise_sigma >= 256.0, "{:?}", d.stats);
+        assert_eq!(
+            d.bbox,
+            BBox {
+                x0: 23,
+                y0: 23,
+                x1: 42,
+                y1: 42
             }
         );
     }
