@@ -80,7 +80,7 @@ impl Cls {
         radius: f64,
         projection: Projection,
         lighting: &Lighting,
-        level: f64,
+        level: Option<f64>,
     ) -> Arc<PreparedTemplate> {
         if let Some(t) = self
             .cache
@@ -101,7 +101,7 @@ impl Cls {
             lighting,
             SUPERSAMPLE,
         );
-        if self.mode == Mode::Binary {
+        if let Some(level) = level {
             binarise_template(&mut t, level);
         }
         let prepared = Arc::new(PreparedTemplate::new(&t, key.fft));
@@ -151,11 +151,13 @@ impl Method for Cls {
         let otsu = otsu_threshold(image, region);
         // Binarised templates are cut at the same fraction of their bright level (the 99th
         // percentile of the lit pixels, robust to noise in the peak) as the image is.
-        let lit: Vec<f32> = (region.y0..region.y1)
-            .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
-            .filter(|&x| x > det.detect_threshold)
-            .collect();
-        let level = ((otsu - bg) / (bright_level(lit) - bg)) as f64;
+        let level = (self.mode == Mode::Binary).then(|| {
+            let lit: Vec<f32> = (region.y0..region.y1)
+                .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
+                .filter(|&x| x > det.detect_threshold)
+                .collect();
+            ((otsu - bg) / (bright_level(lit) - bg)) as f64
+        });
         // Crop with room for the largest template anywhere over the body (and a walk around it);
         // pixels beyond the image are background (0).
         let r_max = r0 * (LOG_STEP * HALF_STEPS as f64).exp();
@@ -212,12 +214,11 @@ impl Method for Cls {
                     radius_e4: quant(r / sf),
                     phase_e4: quant(lighting.phase_deg),
                     azimuth_e4: quant(lighting.azimuth_deg),
-                    f_e4: ctx.f_px.map_or(0, |f| quant(f / sf)),
-                    level_e4: if self.mode == Mode::Binary {
-                        quant(level)
-                    } else {
-                        0
+                    f_e4: match coarse_projection {
+                        Projection::Perspective { f_px } => quant(f_px),
+                        Projection::Orthographic => 0,
                     },
+                    level_e4: level.map_or(0, quant),
                     size: size_c,
                     fft: prepared.fft_size(),
                 };
@@ -252,7 +253,7 @@ impl Method for Cls {
             origin: (ox, oy),
             projection,
             lighting: &lighting,
-            binary: (self.mode == Mode::Binary).then_some(level),
+            binary: level,
         };
         let (fu, fv, _) = fine.centre(radius, u, v, 2);
         (u, v) = (fu, fv);
