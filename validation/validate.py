@@ -138,6 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--variant", default="auto", choices=["auto", "llvm_ad_rgb", "scalar_rgb"])
     p.add_argument("--threads", type=int, default=os.cpu_count() or 2)
     p.add_argument("--no-cache", action="store_true", help="always re-render the Mitsuba references")
+    p.add_argument(
+        "--reuse-ours",
+        action="store_true",
+        help="keep our renders that are newer than both the scene file and render-scene (for tuning tolerances)",
+    )
     a = p.parse_args(argv)
 
     for b in (a.ours_bin, a.compare_bin):
@@ -187,9 +192,19 @@ def main(argv: list[str] | None = None) -> int:
     times = {}
     if todo:
         t0 = time.perf_counter()
-        print(f"validate: render-scene: {len(todo)} scenes", flush=True)
-        run([str(a.ours_bin), *[str(t[0]) for t in todo], "--out", str(ours_dir), "--quiet",
-             "--threads", str(a.threads)], "render-scene")
+        need = todo
+        if a.reuse_ours:
+            bin_t = a.ours_bin.stat().st_mtime
+
+            def fresh(path, sc):
+                outs = [ours_dir / f"{sc.name}.exr", ours_dir / f"{sc.name}.json"]
+                return all(o.is_file() and o.stat().st_mtime > max(bin_t, path.stat().st_mtime) for o in outs)
+
+            need = [t for t in todo if not fresh(t[0], t[1])]
+        print(f"validate: render-scene: {len(need)} scenes ({len(todo) - len(need)} reused)", flush=True)
+        if need:
+            run([str(a.ours_bin), *[str(t[0]) for t in need], "--out", str(ours_dir), "--quiet",
+                 "--threads", str(a.threads)], "render-scene")
         times["ours_s"] = time.perf_counter() - t0
 
         stale = []
