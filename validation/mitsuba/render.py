@@ -176,7 +176,8 @@ def scene_dict(mi, sc: Scene, sampler: str = "multijitter", scale: float = 1.0) 
                 "pixel_format": "rgb",
                 "sample_border": False,
             },
-            "sampler": {"type": sampler, "sample_count": sc.spp},
+            # The count here is a placeholder: render_one passes each pass's count to mi.render.
+            "sampler": {"type": sampler, "sample_count": 4},
         },
         "sun": {
             "type": "directional",
