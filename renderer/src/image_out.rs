@@ -4,7 +4,8 @@ use std::io::{Seek, Write};
 use std::path::Path;
 
 use exr::prelude::{
-    AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, WritableImage,
+    AnyChannel, AnyChannels, Blocks, Compression, Encoding, FlatSamples, Image, Layer,
+    LayerAttributes, LineOrder, WritableImage,
 };
 use image::ImageEncoder;
 use image::codecs::jpeg::JpegEncoder;
@@ -16,7 +17,8 @@ use crate::output::write_atomically;
 use crate::sensor::SensorImage;
 
 /// Writes the radiance image (channel `Y`) and the layers it carries (`depth`, `N.X`, `N.Y`,
-/// `N.Z`, `mask`) as a single-part 32-bit float EXR, run-length encoded.
+/// `N.Z`, `mask`) as a single-part 32-bit float EXR, run-length encoded, byte-for-byte
+/// reproducible.
 pub fn write_exr(path: &Path, img: &RadianceImage) -> Result<()> {
     let mut channels = vec![AnyChannel::new("Y", FlatSamples::F32(img.radiance.clone()))];
     if let Some(d) = &img.depth {
@@ -36,7 +38,14 @@ pub fn write_exr(path: &Path, img: &RadianceImage) -> Result<()> {
     let layer = Layer::new(
         (img.width as usize, img.height as usize),
         LayerAttributes::default(),
-        Encoding::FAST_LOSSLESS,
+        // Run-length encoded scan lines in increasing order: `LineOrder::Unspecified` (as in
+        // exr's `FAST_LOSSLESS`) lets parallel compression write blocks in the order they
+        // finish, so the same image would not always give the same bytes.
+        Encoding {
+            compression: Compression::RLE,
+            blocks: Blocks::ScanLines,
+            line_order: LineOrder::Increasing,
+        },
         AnyChannels::sort(channels.into()),
     );
     let image = Image::from_layer(layer);

@@ -60,9 +60,18 @@ fn render_with_threads(threads: usize, seed: u64, out: &Path) -> (Vec<u8>, Vec<u
 fn one_and_two_threads_give_identical_files() {
     let dir = tempfile::tempdir().unwrap();
     let (exr1, png1) = render_with_threads(1, 5, &dir.path().join("t1"));
-    let (exr2, png2) = render_with_threads(2, 5, &dir.path().join("t2"));
-    assert!(exr1 == exr2, "EXR differs between 1 and 2 threads");
-    assert!(png1 == png2, "PNG differs between 1 and 2 threads");
+    // Several 2-thread runs: scheduling differs from run to run, the bytes must not.
+    for run in 0..4 {
+        let (exr2, png2) = render_with_threads(2, 5, &dir.path().join(format!("t2-{run}")));
+        assert!(
+            exr1 == exr2,
+            "EXR differs between 1 and 2 threads (run {run})"
+        );
+        assert!(
+            png1 == png2,
+            "PNG differs between 1 and 2 threads (run {run})"
+        );
+    }
     let (exr3, _) = render_with_threads(2, 6, &dir.path().join("t3"));
     assert!(exr1 != exr3, "a different seed must give a different image");
 }
