@@ -173,12 +173,6 @@ impl Sidecar {
             ShapeSpec::Sphere { radius, .. } => ("sphere", None, Some([*radius; 3])),
             ShapeSpec::Ellipsoid { radii, .. } => ("ellipsoid", None, Some(radii.to_array())),
         };
-        let volume = match &world.body.shape {
-            crate::geometry::body::Shape::Mesh { mesh, .. } => mesh.mass_properties().volume,
-            crate::geometry::body::Shape::Ellipsoid { radii, .. } => {
-                4.0 / 3.0 * std::f64::consts::PI * radii.x * radii.y * radii.z
-            }
-        };
         Sidecar {
             name: spec.name.clone(),
             resolution: [cam.width, cam.height],
@@ -231,7 +225,7 @@ impl Sidecar {
                 file,
                 radii,
                 triangles: world.body.triangle_count(),
-                volume,
+                volume: world.body.volume,
                 closed: world.mesh_report.as_ref().is_none_or(|r| r.is_closed()),
                 cube: None,
             },

@@ -54,7 +54,8 @@ impl World {
                     Some(m) => m,
                     None => TriMesh::load_obj(path)?,
                 };
-                let volume = mesh.mass_properties().volume;
+                let body = Body::from_mesh(mesh, spec.body.smooth_normals);
+                let volume = body.volume;
                 if volume.is_nan() || volume <= 0.0 {
                     return Err(RenderError::mesh(
                         path,
@@ -63,10 +64,7 @@ impl World {
                         ),
                     ));
                 }
-                (
-                    Body::from_mesh(mesh, spec.body.smooth_normals),
-                    Some(report),
-                )
+                (body, Some(report))
             }
             ShapeSpec::Analog(key) => {
                 let analog = crate::cube::analogs::find(key)

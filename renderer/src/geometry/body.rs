@@ -47,6 +47,8 @@ pub struct Body {
     pub shape: Shape,
     /// Centre of mass: the volume centroid (uniform density).
     pub center_of_mass: DVec3,
+    /// Enclosed volume (signed for meshes: negative when wound inside out).
+    pub volume: f64,
     /// Radius of the bounding sphere about the centre of mass.
     pub bounding_radius: f64,
     /// Offset applied along the geometric normal to secondary-ray origins.
@@ -76,6 +78,7 @@ impl Body {
                 vertex_normals,
             },
             center_of_mass: props.centroid,
+            volume: props.volume,
             bounding_radius,
             // A hit point rebuilt from barycentrics is good to a few f32 ulps of the coordinates'
             // magnitude (~1e-7 relative): offset well above that, far below any surface detail.
@@ -88,6 +91,7 @@ impl Body {
         Body {
             shape: Shape::Ellipsoid { center, radii },
             center_of_mass: center,
+            volume: 4.0 / 3.0 * std::f64::consts::PI * radii.x * radii.y * radii.z,
             bounding_radius: radii.max_element(),
             ray_epsilon: 0.0,
         }
