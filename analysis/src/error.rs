@@ -27,6 +27,22 @@ pub enum AnalysisError {
     /// An argument or an image is malformed (size mismatch, NaN pixels, bad option).
     #[error("invalid input: {0}")]
     Invalid(String),
+    /// A study or cube spec is not valid TOML or does not match the schema.
+    #[error("{path}: {message}")]
+    SpecSyntax { path: PathBuf, message: String },
+    /// A study or cube spec value is out of range or inconsistent.
+    #[error("{path}: `{key}`: {message}")]
+    Spec {
+        path: PathBuf,
+        key: String,
+        message: String,
+    },
+    /// An output (table, record, plot, report) could not be encoded.
+    #[error("{path}: cannot write output: {message}")]
+    Output { path: PathBuf, message: String },
+    /// The renderer failed (scene, mesh, or image output): its error names the file.
+    #[error(transparent)]
+    Render(#[from] renderer::RenderError),
 
     /// No pixel rises above the background: there is nothing to centroid.
     #[error("blank image: no pixel above the background")]
@@ -66,6 +82,9 @@ impl AnalysisError {
             Self::Unsupported { .. } => "unsupported",
             Self::Sidecar { .. } => "sidecar",
             Self::Invalid(_) => "invalid",
+            Self::SpecSyntax { .. } | Self::Spec { .. } => "spec",
+            Self::Output { .. } => "output",
+            Self::Render(_) => "render",
             Self::Blank => "blank",
             Self::Saturated => "saturated",
             Self::TouchesBorder => "border",

@@ -17,6 +17,7 @@ pub mod result;
 pub mod segment;
 pub mod sidecar;
 pub mod sphere;
+pub mod study;
 pub mod synthetic;
 
 pub use error::{AnalysisError, Result};

@@ -10,7 +10,6 @@
 pub mod brdf;
 pub mod camera;
 pub mod closed_form;
-pub mod cube;
 pub mod error;
 pub mod geometry;
 pub mod image_out;

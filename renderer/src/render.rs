@@ -18,7 +18,7 @@ pub struct RenderOptions {
     pub out_dir: PathBuf,
     /// Samples per pixel instead of the scene's.
     pub spp: Option<u32>,
-    /// Metadata recorded as the sidecar's `model.cube` (for example cube coordinates).
+    /// Metadata recorded as the sidecar's `model.metadata` (a harness's own labels, e.g. shape coordinates).
     pub model_metadata: Option<serde_json::Value>,
 }
 
@@ -112,7 +112,7 @@ pub fn render_world(
         seconds,
         warnings.clone(),
     );
-    sidecar.model.cube = options.model_metadata.clone();
+    sidecar.model.metadata = options.model_metadata.clone();
     // The sidecar goes last: its presence marks a complete set of outputs.
     sidecar.write(&json_path)?;
     Ok(RenderSummary {

@@ -553,8 +553,8 @@ impl SceneSpec {
                 let base = path.parent().unwrap_or(Path::new(""));
                 ShapeSpec::Mesh(base.join(m))
             } else if let Some(key) = b.analog {
-                if crate::cube::analogs::find(&key).is_none() {
-                    let known: Vec<&str> = crate::cube::analogs::ANALOGS
+                if crate::geometry::analogs::find(&key).is_none() {
+                    let known: Vec<&str> = crate::geometry::analogs::ANALOGS
                         .iter()
                         .map(|a| a.key)
                         .collect();

@@ -86,8 +86,8 @@ pub struct ModelRecord {
     pub volume: f64,
     /// Whether the mesh is closed (analytic bodies are).
     pub closed: bool,
-    /// Free-form metadata a harness attaches (for example cube coordinates).
-    pub cube: Option<serde_json::Value>,
+    /// Free-form metadata a harness attaches (for example a shape's coordinates in a study).
+    pub metadata: Option<serde_json::Value>,
 }
 
 /// The sidecar of one rendered image.
@@ -227,7 +227,7 @@ impl Sidecar {
                 triangles: world.body.triangle_count(),
                 volume: world.body.volume,
                 closed: world.mesh_report.as_ref().is_none_or(|r| r.is_closed()),
-                cube: None,
+                metadata: None,
             },
             scene_file: spec.path.display().to_string(),
             files,

@@ -67,7 +67,7 @@ impl World {
                 (body, Some(report))
             }
             ShapeSpec::Analog(key) => {
-                let analog = crate::cube::analogs::find(key)
+                let analog = crate::geometry::analogs::find(key)
                     .expect("analog keys are checked when the scene is parsed");
                 let mesh = analog.mesh(0);
                 let report = mesh.edge_report();

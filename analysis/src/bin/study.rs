@@ -9,10 +9,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::OnceLock;
 
+use analysis::study::cube::{BuildOptions, CubeSpec, Progress, build_cube};
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
-use renderer::cube::{BuildOptions, CubeSpec, Progress, build_cube};
 
 #[derive(Parser)]
 #[command(name = "study", version, about = "shapecube study harness")]

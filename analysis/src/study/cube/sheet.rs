@@ -7,9 +7,9 @@ use std::path::Path;
 use glam::{DVec3, Vec3A};
 use image::{GrayImage, Luma};
 
-use crate::error::{RenderError, Result};
-use crate::geometry::{Body, TriMesh};
-use crate::output::write_atomically;
+use crate::error::{AnalysisError, Result};
+use renderer::geometry::{Body, TriMesh};
+use renderer::output::write_atomically;
 
 /// Three views of one model, `tile × tile` pixels each, row-major grey values.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,7 +99,7 @@ fn draw_text(img: &mut GrayImage, x0: u32, y0: u32, text: &str, scale: u32) {
 /// Lays out labelled views in a grid (`columns` models per row) and writes the PNG atomically.
 pub fn write_contact_sheet(path: &Path, models: &[(String, Views)], columns: u32) -> Result<()> {
     let Some(tile) = models.first().map(|m| m.1.tile) else {
-        return Err(RenderError::Output {
+        return Err(AnalysisError::Output {
             path: path.to_path_buf(),
             message: "no models to show".into(),
         });
@@ -130,11 +130,13 @@ pub fn write_contact_sheet(path: &Path, models: &[(String, Views)], columns: u32
             &mut std::io::Cursor::new(&mut bytes),
             image::ImageFormat::Png,
         )
-        .map_err(|e| RenderError::Output {
+        .map_err(|e| AnalysisError::Output {
             path: path.to_path_buf(),
             message: e.to_string(),
         })?;
-    write_atomically(path, |w| std::io::Write::write_all(w, &bytes))
+    Ok(write_atomically(path, |w| {
+        std::io::Write::write_all(w, &bytes)
+    })?)
 }
 
 #[cfg(test)]

@@ -20,9 +20,9 @@
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
-use super::closest::ClosestPoint;
-use crate::geometry::bvh::to_f32;
-use crate::geometry::{MeshBvh, TriMesh};
+use renderer::geometry::ClosestPoint;
+use renderer::geometry::bvh::to_f32;
+use renderer::geometry::{MeshBvh, TriMesh};
 
 /// How a vertex of S1 is carried onto S2.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -412,38 +412,6 @@ pub fn morph(s1: &TriMesh, target: &Target, w: f64, opts: &MorphOptions) -> (Tri
     )
 }
 
-/// Midpoint subdivision (each triangle into four, new vertices at edge midpoints), which keeps
-/// the geometry exactly, repeated while the mesh has fewer than `target_faces / 2` faces, so the
-/// result has between `target_faces / 2` and `2 · target_faces` faces (unless already larger).
-pub fn refine(mesh: &TriMesh, target_faces: usize) -> TriMesh {
-    let mut m = mesh.clone();
-    while target_faces > 0 && m.faces.len() < target_faces / 2 {
-        m = subdivide(&m);
-    }
-    m
-}
-
-/// One round of midpoint subdivision.
-pub fn subdivide(mesh: &TriMesh) -> TriMesh {
-    use std::collections::HashMap;
-    let mut vertices = mesh.vertices.clone();
-    let mut mid: HashMap<(u32, u32), u32> = HashMap::with_capacity(mesh.faces.len() * 2);
-    let mut faces = Vec::with_capacity(mesh.faces.len() * 4);
-    let mut midpoint = |a: u32, b: u32, vertices: &mut Vec<DVec3>| -> u32 {
-        *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
-            vertices.push(0.5 * (vertices[a as usize] + vertices[b as usize]));
-            (vertices.len() - 1) as u32
-        })
-    };
-    for &[a, b, c] in &mesh.faces {
-        let ab = midpoint(a, b, &mut vertices);
-        let bc = midpoint(b, c, &mut vertices);
-        let ca = midpoint(c, a, &mut vertices);
-        faces.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-    }
-    TriMesh { vertices, faces }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -511,20 +479,6 @@ mod tests {
         for v in &m.vertices {
             assert!((v.length() - 0.8).abs() < 0.5 * b * 3e-3, "{}", v.length());
         }
-    }
-
-    #[test]
-    fn refinement_keeps_geometry_and_reaches_the_target() {
-        let s = sphere(1.0, 1);
-        let r = refine(&s, 1000);
-        assert!(
-            r.faces.len() >= 500 && r.faces.len() <= 2000,
-            "{}",
-            r.faces.len()
-        );
-        assert!(r.edge_report().is_closed());
-        let (v0, v1) = (s.mass_properties().volume, r.mass_properties().volume);
-        assert!((v0 - v1).abs() < 1e-12 * v0);
     }
 
     #[test]

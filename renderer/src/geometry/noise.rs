@@ -1,6 +1,6 @@
-//! Seeded randomness for the shape cube: a small counter-free generator and 3-D gradient noise.
+//! Seeded randomness for procedural shapes: a small counter-based generator and 3-D gradient noise.
 //!
-//! The cube must be reproducible bit for bit from its spec, whatever the version of external
+//! Procedural shapes must be reproducible bit for bit from its spec, whatever the version of external
 //! crates, so the generator is defined here (SplitMix64, Steele et al. 2014) rather than taken
 //! from `rand`, whose `StdRng` is not guaranteed stable across releases.
 

@@ -1,4 +1,4 @@
-//! Shape measures recorded for every model of the cube, and the Hausdorff distance.
+//! Shape measures (elongation, irregularity, convexity) of closed meshes, and the Hausdorff distance.
 //!
 //! Definitions (all on the normalised model: centre of mass at the origin, principal axes along
 //! x, y, z, largest vertex distance 1, unit density):

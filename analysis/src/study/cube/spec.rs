@@ -6,9 +6,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::detail::DetailSpec;
 use super::morph::{MorphOptions, Projection};
-use crate::error::{RenderError, Result};
+use renderer::RenderError;
+use renderer::geometry::detail::DetailSpec;
+
+use crate::error::{AnalysisError, Result};
 
 /// A cube coordinate `(layer, row, column)`, each 1..=9.
 pub type Coord = [u8; 3];
@@ -223,7 +225,7 @@ impl CubeSpec {
 
     /// Parses a cube spec from TOML text; `path` names it in errors.
     pub fn parse(text: &str, path: &Path) -> Result<CubeSpec> {
-        let spec: CubeSpec = toml::from_str(text).map_err(|e| RenderError::SceneSyntax {
+        let spec: CubeSpec = toml::from_str(text).map_err(|e| AnalysisError::SpecSyntax {
             path: PathBuf::from(path),
             message: e.to_string(),
         })?;
@@ -233,7 +235,7 @@ impl CubeSpec {
 
     fn validate(&self, path: &Path) -> Result<()> {
         let bad = |key: &str, message: String| {
-            Err(RenderError::SceneValue {
+            Err(AnalysisError::Spec {
                 path: path.to_path_buf(),
                 key: key.to_string(),
                 message,
@@ -273,7 +275,7 @@ impl CubeSpec {
         }
         self.detail.validate(path)?;
         // The layout itself (duplicate coordinates, line ends) is checked by `plan`.
-        super::layout::plan(self).map_err(|message| RenderError::SceneValue {
+        super::layout::plan(self).map_err(|message| AnalysisError::Spec {
             path: path.to_path_buf(),
             key: "lines".into(),
             message,

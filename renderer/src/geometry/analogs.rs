@@ -10,7 +10,7 @@
 //! Dimensions are full axes in km, approximate, from the sources named per body. Where no
 //! tri-axial figure is published to our knowledge, the mean diameter is used with assumed axis
 //! ratios, and the source says so. The lobe placement of the bilobed bodies is our own
-//! approximation of the published overall size. Units do not matter for the cube (every shape
+//! approximation of the published overall size. Units do not matter for a study that normalises (every shape
 //! is normalised), but the proportions do.
 //!
 //! The surface is a radial (star-shaped) mesh about a point inside both lobes: an icosphere
@@ -33,7 +33,7 @@ pub struct Lobe {
 /// The description of one analog.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Analog {
-    /// Key used in the cube spec (`bases.analog`, default the lower-case name).
+    /// Key used in scenes (`body.analog`) and shape specs (default the lower-case name).
     pub key: &'static str,
     /// The body's name.
     pub name: &'static str,
@@ -380,7 +380,7 @@ mod tests {
         let p = m.mass_properties();
         assert!(p.volume > 0.0);
         // The hull is noticeably larger than the body: concave neck.
-        let hull = crate::cube::hull::hull_volume(&m.vertices);
+        let hull = crate::geometry::hull::hull_volume(&m.vertices);
         assert!(1.0 - p.volume / hull > 0.05, "{}", 1.0 - p.volume / hull);
         assert_eq!(m, a.mesh(1));
     }

@@ -12,18 +12,24 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::analogs::{self, Analog};
-use super::closest::ClosestPoint;
-use super::detail::apply_detail;
 use super::layout::{ModelKind, ModelPlan, plan};
-use super::measures::{ShapeMeasures, measure, one_sided_hausdorff, one_sided_hausdorff_bounded};
-use super::morph::{MorphStats, Target, morph, refine};
+use renderer::geometry::ClosestPoint;
+use renderer::geometry::analogs::{self, Analog};
+use renderer::geometry::detail::apply_detail;
+use renderer::geometry::measures::{
+    ShapeMeasures, measure, one_sided_hausdorff, one_sided_hausdorff_bounded,
+};
+use renderer::geometry::refine;
+
+use super::morph::{MorphStats, Target, morph};
 use super::normalise::{Normalisation, normalise};
 use super::sheet::{Views, render_views, write_contact_sheet};
 use super::spec::{Coord, CubeSpec};
-use crate::error::{RenderError, Result};
-use crate::geometry::{MeshReport, TriMesh};
-use crate::output::write_atomically;
+use renderer::RenderError;
+
+use crate::error::{AnalysisError, Result};
+use renderer::geometry::{MeshReport, TriMesh};
+use renderer::output::write_atomically;
 
 /// Where the inputs come from and where the outputs go.
 #[derive(Clone, Debug, Default)]
@@ -333,7 +339,8 @@ fn prepare_base(
                          edge(s)): it has no volume centroid to normalise about",
                         report.boundary_edges, report.non_manifold_edges
                     ),
-                ));
+                )
+                .into());
             }
             (mesh, report, path.clone())
         }
@@ -515,7 +522,7 @@ fn build_model(
         seconds: t0.elapsed().as_secs_f64(),
     };
     let json_path = out.join(format!("{stem}.json"));
-    let text = serde_json::to_string_pretty(&record).map_err(|e| RenderError::Output {
+    let text = serde_json::to_string_pretty(&record).map_err(|e| AnalysisError::Output {
         path: json_path.clone(),
         message: e.to_string(),
     })?;
@@ -580,7 +587,7 @@ pub fn build_cube(
     let t0 = Instant::now();
     let out = opts.out_dir.as_path();
     std::fs::create_dir_all(out).map_err(|e| RenderError::io(out, e))?;
-    let models = plan(spec).map_err(|message| RenderError::SceneValue {
+    let models = plan(spec).map_err(|message| AnalysisError::Spec {
         path: PathBuf::from(&spec.name),
         key: "lines".into(),
         message,
@@ -706,7 +713,7 @@ pub fn build_cube(
         models: records,
     };
     let path = out.join("cube.json");
-    let text = serde_json::to_string_pretty(&report).map_err(|e| RenderError::Output {
+    let text = serde_json::to_string_pretty(&report).map_err(|e| AnalysisError::Output {
         path: path.clone(),
         message: e.to_string(),
     })?;

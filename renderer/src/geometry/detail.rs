@@ -13,12 +13,12 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::morph::refine;
-use super::rng::{SplitMix64, fbm};
+use super::noise::{SplitMix64, fbm};
+use super::subdivide::refine;
 use crate::error::{RenderError, Result};
 use crate::geometry::TriMesh;
 
-/// The detail settings (`[detail]` of the cube spec; analogs use their own presets).
+/// The detail settings (a shape spec's `[detail]`; analogs use their own presets).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DetailSpec {
@@ -304,7 +304,7 @@ pub fn apply_detail(mesh: &TriMesh, spec: &DetailSpec, seed: u64) -> TriMesh {
     };
     let (c, b) = (&spec.craters, &spec.boulders);
     let rough = spec.roughness;
-    let noise_seed = super::rng::mix64(seed ^ 0x5EED);
+    let noise_seed = super::noise::mix64(seed ^ 0x5EED);
     let heights: Vec<f64> = m
         .vertices
         .par_iter()

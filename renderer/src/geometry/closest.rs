@@ -221,7 +221,7 @@ pub fn closest_on_triangle(p: DVec3, a: DVec3, b: DVec3, c: DVec3) -> DVec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cube::rng::SplitMix64;
+    use crate::geometry::noise::SplitMix64;
 
     #[test]
     fn matches_brute_force_on_a_sphere() {

@@ -7,21 +7,16 @@
 //! vertex distance 1. [`build`] writes the cube to disk (one OBJ and record per model,
 //! `cube.json`, a contact sheet), resumably.
 //!
-//! Base models come from a shapes directory, or, without one, from the built-in [`analogs`]
-//! (generated shapes with the bodies' published dimensions, labelled as analogs everywhere).
-//! Optional seeded surface detail (craters, boulders, roughness) is in [`detail`]. Shape figures
-//! (elongation, irregularity) are defined in [`measures`].
+//! Base models come from a shapes directory (the project's `scenes/shapes/`), or, without one,
+//! from the renderer's built-in analogs ([`renderer::geometry::analogs`]: generated shapes with
+//! the bodies' published dimensions, labelled as analogs everywhere). The generic mesh
+//! algorithms used here (closest points, hull, subdivision, seeded surface detail, the shape
+//! measures: elongation, irregularity) live in [`renderer::geometry`].
 
-pub mod analogs;
 pub mod build;
-pub mod closest;
-pub mod detail;
-pub mod hull;
 pub mod layout;
-pub mod measures;
 pub mod morph;
 pub mod normalise;
-pub mod rng;
 pub mod sheet;
 pub mod spec;
 

@@ -3,11 +3,12 @@
 
 use std::path::{Path, PathBuf};
 
-use renderer::cube::layout::ModelKind;
-use renderer::cube::morph::{MorphOptions, Target, morph, refine};
-use renderer::cube::spec::LineSpec;
-use renderer::cube::{BuildOptions, CubeSpec, build_cube, normalise, plan, standard_lines};
+use analysis::study::cube::layout::ModelKind;
+use analysis::study::cube::morph::{MorphOptions, Target, morph};
+use analysis::study::cube::spec::LineSpec;
+use analysis::study::cube::{BuildOptions, CubeSpec, build_cube, normalise, plan, standard_lines};
 use renderer::geometry::TriMesh;
+use renderer::geometry::refine;
 
 fn spec_path() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/cube.toml")

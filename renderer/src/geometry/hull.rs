@@ -215,7 +215,7 @@ pub fn hull_volume(points: &[DVec3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cube::rng::SplitMix64;
+    use crate::geometry::noise::SplitMix64;
 
     #[test]
     fn hull_of_a_cube_with_interior_points_is_the_cube() {
