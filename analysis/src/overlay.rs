@@ -66,7 +66,7 @@ fn put(img: &mut RgbImage, x: i64, y: i64, c: Rgb<u8>) {
 }
 
 /// A filled disc of radius `r` px about image coordinates `(u, v)`.
-fn dot(img: &mut RgbImage, u: f64, v: f64, r: f64, c: Rgb<u8>) {
+pub(crate) fn dot(img: &mut RgbImage, u: f64, v: f64, r: f64, c: Rgb<u8>) {
     let (x0, x1) = ((u - r).floor() as i64, (u + r).ceil() as i64);
     let (y0, y1) = ((v - r).floor() as i64, (v + r).ceil() as i64);
     for y in y0..=y1 {
@@ -80,7 +80,7 @@ fn dot(img: &mut RgbImage, u: f64, v: f64, r: f64, c: Rgb<u8>) {
 }
 
 /// An upright cross of half-size `h` px, 1 px wide, centred on `(u, v)`.
-fn cross(img: &mut RgbImage, u: f64, v: f64, h: f64, c: Rgb<u8>) {
+pub(crate) fn cross(img: &mut RgbImage, u: f64, v: f64, h: f64, c: Rgb<u8>) {
     let (cx, cy, h) = (u.floor() as i64, v.floor() as i64, h.round() as i64);
     for d in -h..=h {
         put(img, cx + d, cy, c);
@@ -89,7 +89,7 @@ fn cross(img: &mut RgbImage, u: f64, v: f64, h: f64, c: Rgb<u8>) {
 }
 
 /// A 1-px circle of radius `r` about `(u, v)`.
-fn circle(img: &mut RgbImage, u: f64, v: f64, r: f64, c: Rgb<u8>) {
+pub(crate) fn circle(img: &mut RgbImage, u: f64, v: f64, r: f64, c: Rgb<u8>) {
     if !(r > 0.0 && r < 1e5) {
         return;
     }

@@ -1,6 +1,9 @@
 //! `study`: the shapecube study harness.
 //!
 //! Subcommands (one enum variant and one function each):
+//! - `study run SPEC --out DIR [--quick] [--only l-r-c,...] [--views x,y,z]`: the whole study
+//!   of a study spec (e.g. `scenes/studies/paper.toml`): cube, renders, methods, tables, error
+//!   and final cubes, plots, report. Resumes: current renders and estimates are kept.
 //! - `study cube SPEC [--shapes DIR] --out DIR`: build the shape hyper-cube (base models,
 //!   morphed intermediates, `cube.json`, contact sheet). Without `--shapes` the built-in analog
 //!   shapes are used and labelled as such. Resumes: up-to-date models are kept.
@@ -10,6 +13,7 @@ use std::process::ExitCode;
 use std::sync::OnceLock;
 
 use analysis::study::cube::{BuildOptions, CubeSpec, Progress, build_cube};
+use analysis::study::{RunOptions, RunProgress, StudySpec, View, run_study};
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -23,8 +27,31 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a whole study (cube, renders, methods, tables, plots, report) from a study spec.
+    Run(RunArgs),
     /// Build the shape hyper-cube described by a cube spec (e.g. scenes/cube.toml).
     Cube(CubeArgs),
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// The study spec (TOML), e.g. scenes/studies/paper.toml.
+    spec: PathBuf,
+    /// Output directory (cube/, renders/, estimates/, plots/, tables and report).
+    #[arg(long)]
+    out: PathBuf,
+    /// Smoke run: the spec's [render.quick] resolution and samples (256², 4 spp by default).
+    #[arg(long)]
+    quick: bool,
+    /// Only these models, by cube coordinates: `1-5-5,9-5-5` (or `1,5,5;9,5,5`).
+    #[arg(long)]
+    only: Option<String>,
+    /// Only these views: `x,y,z`.
+    #[arg(long)]
+    views: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args)]
@@ -49,6 +76,7 @@ struct CubeArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run(args) => run(args),
         Command::Cube(args) => cube(args),
     };
     match result {
@@ -66,6 +94,114 @@ fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
             .num_threads(n.max(1))
             .build_global()
             .context("cannot set up the thread pool")?;
+    }
+    Ok(())
+}
+
+/// Parses `1-5-5,9-5-5` (also `1,5,5;9,5,5`) into cube coordinates.
+fn parse_coords(text: &str) -> anyhow::Result<Vec<[u8; 3]>> {
+    let groups: Vec<&str> = if text.contains(';') {
+        text.split(';').collect()
+    } else {
+        text.split(',').collect()
+    };
+    groups
+        .iter()
+        .map(|g| {
+            let parts: Vec<&str> = g.trim().split(['-', ',']).collect();
+            let nums: Vec<u8> = parts
+                .iter()
+                .map(|p| p.trim().parse::<u8>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("--only: {g:?} is not l-r-c (e.g. 1-5-5)"))?;
+            match nums[..] {
+                [l, r, c] if [l, r, c].iter().all(|x| (1..=9).contains(x)) => Ok([l, r, c]),
+                _ => anyhow::bail!("--only: {g:?} is not l-r-c with each of l, r, c in 1..=9"),
+            }
+        })
+        .collect()
+}
+
+fn run(args: RunArgs) -> anyhow::Result<()> {
+    set_threads(args.threads)?;
+    let spec = StudySpec::load(&args.spec)?;
+    let only = args.only.as_deref().map(parse_coords).transpose()?;
+    let views = args
+        .views
+        .as_deref()
+        .map(|t| {
+            t.split(',')
+                .map(|v| {
+                    View::parse(v).ok_or_else(|| anyhow::anyhow!("--views: {v:?} is not x, y or z"))
+                })
+                .collect::<anyhow::Result<Vec<View>>>()
+        })
+        .transpose()?;
+    if spec.study.shapes.is_none() {
+        eprintln!(
+            "the spec names no shapes: using the built-in ANALOG shapes (not the real models)"
+        );
+    }
+    let opts = RunOptions {
+        out_dir: args.out.clone(),
+        quick: args.quick,
+        only,
+        views,
+    };
+    let bar: OnceLock<ProgressBar> = OnceLock::new();
+    let stage: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
+    let progress = |p: RunProgress| match p {
+        RunProgress::Stage(s) => {
+            if let Some(b) = bar.get() {
+                b.set_position(0);
+                b.set_message(s.to_string());
+            } else {
+                eprintln!("{s}");
+            }
+            *stage.lock().expect("not poisoned") = s.to_string();
+        }
+        RunProgress::Images { total, to_render } => {
+            eprintln!("{total} images, {to_render} to render");
+            let b = ProgressBar::new(total as u64);
+            b.set_style(
+                ProgressStyle::with_template(
+                    "{msg:12} {bar:40} {pos}/{len} images  {elapsed} (ETA {eta})",
+                )
+                .expect("valid template"),
+            );
+            b.set_message(stage.lock().expect("not poisoned").clone());
+            let _ = bar.set(b);
+        }
+        RunProgress::Image { .. } => {
+            if let Some(b) = bar.get() {
+                b.inc(1);
+            }
+        }
+    };
+    let outcome = run_study(&spec, &args.spec, &opts, &progress)
+        .with_context(|| format!("running the study {}", args.spec.display()))?;
+    if let Some(b) = bar.get() {
+        b.finish_and_clear();
+    }
+    let t = outcome.timings;
+    println!(
+        "{} images ({} rendered now), {} rows ({} estimated now); cube {:.1} s, renders {:.1} s, methods {:.1} s, report {:.1} s, total {:.1} s",
+        outcome.images,
+        outcome.rendered,
+        outcome.rows,
+        outcome.estimated,
+        t.cube,
+        t.render,
+        t.methods,
+        t.report,
+        t.total
+    );
+    println!("wrote {}", args.out.join("report.html").display());
+    if !outcome.failures.is_empty() {
+        for (name, e) in &outcome.failures {
+            eprintln!("failed: {name}: {e}");
+        }
+        anyhow::bail!("{} image(s) failed", outcome.failures.len());
     }
     Ok(())
 }

@@ -1,7 +1,24 @@
-//! The study harness: the shape cube ([`cube`]) and what is built on it.
+//! The study harness: the shape cube and the study built on it.
 //!
-//! Data flows one way: cube spec → normalised and morphed models → scenes per model and view →
-//! renders (through the renderer) → the centroiding methods → tables, error cubes, plots and
-//! the report. Nothing here is needed to analyse a single image.
+//! Data flows one way: the [`spec`] → the [`cube`] (normalised and morphed models) → one scene
+//! per model and [`view`], rendered into the image store ([`images`]) → the centroiding methods
+//! ([`estimates`]) → the results [`table`], error and final [`cubes`] and their CSV [`export`],
+//! [`plots`] and the [`report`]. [`run`] joins the stages. Nothing here is needed to analyse a
+//! single image.
 
 pub mod cube;
+pub mod cubes;
+pub mod estimates;
+pub mod export;
+pub mod fingerprint;
+pub mod images;
+pub mod plots;
+pub mod report;
+pub mod run;
+pub mod spec;
+pub mod table;
+pub mod view;
+
+pub use run::{RunOptions, RunProgress, StudyOutcome, run_study};
+pub use spec::StudySpec;
+pub use view::View;

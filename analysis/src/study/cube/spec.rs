@@ -233,6 +233,18 @@ impl CubeSpec {
         Ok(spec)
     }
 
+    /// Checks the cube embedded as `[cube]` in the study spec at `path` (keys read `cube.…`).
+    pub fn check(&self, path: &Path) -> Result<()> {
+        self.validate(path).map_err(|e| match e {
+            AnalysisError::Spec { path, key, message } => AnalysisError::Spec {
+                path,
+                key: format!("cube.{key}"),
+                message,
+            },
+            other => other,
+        })
+    }
+
     fn validate(&self, path: &Path) -> Result<()> {
         let bad = |key: &str, message: String| {
             Err(AnalysisError::Spec {

@@ -1,0 +1,162 @@
+//! Running the methods on one rendered image, with a per-image cache in `estimates/` so that
+//! a resumed study (or one that adds a method) computes only what it does not have.
+//!
+//! `estimates/l-r-c_view.json` holds the image's render key, [`METHODS_VERSION`] and its rows;
+//! a cached row is reused when all three still match (same pixels, same method code).
+
+use std::path::Path;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::images::ImageJob;
+use super::table::{Row, write_json};
+use crate::error::{AnalysisError, Result};
+use crate::image_io::read_image;
+use crate::methods::{self, Method};
+use crate::sidecar::Sidecar;
+
+/// Bump when a method's code changes its answers, so stored estimates are recomputed.
+pub const METHODS_VERSION: u32 = 1;
+
+/// The cache file of one image.
+#[derive(Debug, Serialize, Deserialize)]
+struct Cached {
+    render_key: String,
+    methods_version: u32,
+    rows: Vec<Row>,
+}
+
+/// The methods of a study, built once and shared by every image.
+pub struct MethodSet {
+    methods: Vec<Box<dyn Method>>,
+}
+
+impl MethodSet {
+    /// Builds the named methods.
+    pub fn new(names: &[String]) -> Result<MethodSet> {
+        let methods = names
+            .iter()
+            .map(|n| methods::by_name(n, &methods::Options::default()))
+            .collect::<Result<_>>()?;
+        Ok(MethodSet { methods })
+    }
+
+    /// The methods' names, in order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.methods.iter().map(|m| m.name()).collect()
+    }
+}
+
+/// Whether the method `name` is the paper's form (CoB, IWC, the binarised CLS of its Fig. 1b,
+/// and the geometric ellipse fit) or one of this project's variants.
+pub fn is_paper_form(name: &str) -> bool {
+    matches!(name, "cob" | "iwc" | "cls-bin" | "ef")
+}
+
+/// Runs every method of `set` on the image of `job` in `renders` (its PNG and sidecar), reusing
+/// the rows cached in `cache_dir`. Returns the rows (in the set's order) and how many were
+/// computed now.
+pub fn analyse(
+    job: &ImageJob,
+    set: &MethodSet,
+    renders: &Path,
+    cache_dir: &Path,
+) -> Result<(Vec<Row>, usize)> {
+    let cache_path = cache_dir.join(format!("{}.json", job.name));
+    let cached: Vec<Row> = std::fs::read_to_string(&cache_path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Cached>(&t).ok())
+        .filter(|c| c.render_key == job.render_key && c.methods_version == METHODS_VERSION)
+        .map(|c| c.rows)
+        .unwrap_or_default();
+    let names = set.names();
+    if names.iter().all(|n| cached.iter().any(|r| r.method == *n)) {
+        let rows = names
+            .iter()
+            .map(|n| {
+                cached
+                    .iter()
+                    .find(|r| r.method == *n)
+                    .cloned()
+                    .expect("present")
+            })
+            .collect();
+        return Ok((rows, 0));
+    }
+    let png = job.png_path(renders);
+    let image = read_image(&png)?;
+    let sidecar = Sidecar::read(&job.sidecar_path(renders))?;
+    let ctx = sidecar.context();
+    let com = sidecar.com_px.ok_or_else(|| AnalysisError::Sidecar {
+        path: job.sidecar_path(renders),
+        message: "no com_px".into(),
+    })?;
+    let bounding = sidecar.bounding_radius_px.unwrap_or(f64::NAN);
+    let true_range = sidecar.range.unwrap_or(f64::NAN);
+    let mut computed = 0;
+    let rows: Vec<Row> = set
+        .methods
+        .iter()
+        .map(|m| {
+            if let Some(r) = cached.iter().find(|r| r.method == m.name()) {
+                return r.clone();
+            }
+            computed += 1;
+            let t0 = Instant::now();
+            let estimate = m.estimate(&image, &ctx);
+            let seconds = t0.elapsed().as_secs_f64();
+            let model = &job.model;
+            let mut row = Row {
+                model: model.stem.clone(),
+                coords: model.coords,
+                name: model.name.clone(),
+                kind: serde_json::to_value(&model.kind)
+                    .ok()
+                    .and_then(|v| v.as_str().map(str::to_owned))
+                    .unwrap_or_default(),
+                view: job.view,
+                method: m.name().to_string(),
+                paper_form: is_paper_form(m.name()),
+                u: None,
+                v: None,
+                com_u: com[0],
+                com_v: com[1],
+                cee_px: None,
+                cee_rel: None,
+                radius_px: None,
+                range: None,
+                true_range,
+                bounding_radius_px: bounding,
+                seconds,
+                refusal: None,
+                refusal_message: None,
+            };
+            match estimate {
+                Ok(e) => {
+                    let cee = e.cee(com);
+                    row.u = Some(e.u);
+                    row.v = Some(e.v);
+                    row.cee_px = Some(cee);
+                    row.cee_rel = Some(cee / bounding);
+                    row.radius_px = e.radius_px;
+                    row.range = e.range(&ctx);
+                }
+                Err(refusal) => {
+                    row.refusal = Some(refusal.code().to_string());
+                    row.refusal_message = Some(refusal.to_string());
+                }
+            }
+            row
+        })
+        .collect();
+    write_json(
+        &cache_path,
+        &Cached {
+            render_key: job.render_key.clone(),
+            methods_version: METHODS_VERSION,
+            rows: rows.clone(),
+        },
+    )?;
+    Ok((rows, computed))
+}

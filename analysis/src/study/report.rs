@@ -1,0 +1,680 @@
+//! The study's report: `report.md` and a self-contained `report.html` (figures inline), both
+//! made from one document model so they always say the same.
+//!
+//! It gives the setup (the paper's form of each choice, or this project's), per method the max,
+//! mean and median CEE and where the max is, the best method per layer, the study's published
+//! findings beside ours with agreement said plainly, the figures, failures and stage times.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use base64::Engine as _;
+
+use super::cubes::{FinalCell, MethodStats, method_stats};
+use super::estimates::is_paper_form;
+use super::run::StudyResults;
+use super::table::{Row, write_text};
+use super::view::View;
+use crate::error::Result;
+use crate::methods::REGISTRY;
+
+/// A block of the report.
+enum Block {
+    Heading(u8, String),
+    Para(String),
+    List(Vec<String>),
+    Table(Vec<String>, Vec<Vec<String>>),
+    Figure(PathBuf, String),
+}
+
+fn px(x: Option<f64>) -> String {
+    x.map_or("–".into(), |x| format!("{x:.2}"))
+}
+
+fn pct(x: Option<f64>) -> String {
+    x.map_or("–".into(), |x| format!("{:.2} %", 100.0 * x))
+}
+
+fn coords(c: [u8; 3]) -> String {
+    format!("({},{},{})", c[0], c[1], c[2])
+}
+
+fn label(method: &str) -> String {
+    let what = REGISTRY
+        .iter()
+        .find(|(n, _, _)| *n == method)
+        .map_or("", |(_, d, _)| *d);
+    let form = if is_paper_form(method) {
+        "paper's form"
+    } else {
+        "this project's variant"
+    };
+    format!("{what} — {form}")
+}
+
+/// Rows of `method` at the model `coords` (any view, or one).
+fn cee_at(rows: &[Row], method: &str, c: [u8; 3], view: Option<View>) -> Option<f64> {
+    rows.iter()
+        .filter(|r| r.method == method && r.coords == c && view.is_none_or(|v| r.view == v))
+        .filter_map(|r| r.cee_px)
+        .reduce(f64::max)
+}
+
+fn wins(fin: &[FinalCell], method: &str, keep: impl Fn(&FinalCell) -> bool) -> usize {
+    fin.iter()
+        .filter(|f| keep(f) && f.best.as_deref() == Some(method))
+        .count()
+}
+
+/// The paper's findings, each with ours and a verdict.
+fn findings(res: &StudyResults, stats: &[MethodStats]) -> Vec<Vec<String>> {
+    let rows = res.rows;
+    let stat = |m: &str| stats.iter().find(|s| s.method == m);
+    let mut out = Vec::new();
+    let at = |s: &MethodStats| {
+        s.max_at
+            .as_ref()
+            .map_or("–".into(), |(m, n, v)| format!("{n} {m} {v}"))
+    };
+    let not_run = |what: &str| vec![what.to_string(), "–".into(), "not in this run".into()];
+    let paper: Vec<&MethodStats> = stats.iter().filter(|s| s.paper_form).collect();
+
+    // 1. CoB the most versatile.
+    let finding = "CoB is the most versatile method".to_string();
+    match stat("cob") {
+        Some(cob) if paper.len() > 1 => {
+            let lowest_max = paper
+                .iter()
+                .filter(|s| s.max_px.is_some())
+                .min_by(|a, b| a.max_px.unwrap().total_cmp(&b.max_px.unwrap()));
+            let most_wins = paper
+                .iter()
+                .map(|s| (wins(res.final_paper, &s.method, |_| true), s.method.clone()))
+                .max();
+            let cob_wins = wins(res.final_paper, "cob", |_| true);
+            let agrees_max = lowest_max.is_some_and(|s| s.method == "cob");
+            let agrees_wins = most_wins.as_ref().is_some_and(|w| w.1 == "cob");
+            let verdict = match (agrees_max, agrees_wins) {
+                (true, true) => "agrees",
+                (true, false) | (false, true) => "partly agrees",
+                _ => "disagrees",
+            };
+            out.push(vec![
+                finding,
+                format!(
+                    "CoB's worst CEE {} px (lowest of the paper's methods: {}); best paper method on {} of {} models (most: {} with {})",
+                    px(cob.max_px),
+                    lowest_max.map_or("–".into(), |s| s.method.clone()),
+                    cob_wins,
+                    res.final_paper.len(),
+                    most_wins.as_ref().map_or("–".into(), |w| w.1.clone()),
+                    most_wins.as_ref().map_or(0, |w| w.0),
+                ),
+                verdict.into(),
+            ]);
+        }
+        _ => out.push(not_run(&finding)),
+    }
+
+    // 2 and 3. CoB and IWC maxima on Juno (1,9,9).
+    for (method, paper_px, name) in [("cob", 31.0, "CoB"), ("iwc", 34.5, "IWC")] {
+        let finding = format!("{name}'s max ≈ {paper_px} px, on Juno (1,9,9)");
+        match (stat(method), cee_at(rows, method, [1, 9, 9], None)) {
+            (Some(s), juno) => {
+                let on_juno = s.max_at.as_ref().is_some_and(|(m, _, _)| m == "1-9-9");
+                out.push(vec![
+                    finding,
+                    format!(
+                        "max {} px at {}; Juno's worst view {} px",
+                        px(s.max_px),
+                        at(s),
+                        px(juno)
+                    ),
+                    if on_juno {
+                        "agrees on where".into()
+                    } else {
+                        "disagrees on where (pixel values depend on the framing, which the paper does not give)".into()
+                    },
+                ]);
+            }
+            _ => out.push(not_run(&finding)),
+        }
+    }
+
+    // 4. IWC close to CoB.
+    let finding = "IWC is close to CoB".to_string();
+    let mut diffs: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.method == "iwc")
+        .filter_map(|r| {
+            let c = rows
+                .iter()
+                .find(|c| c.method == "cob" && c.coords == r.coords && c.view == r.view)?;
+            Some((r.cee_px? - c.cee_px?).abs())
+        })
+        .collect();
+    if let Some(m) = super::cubes::median(&mut diffs) {
+        let cob_median = stat("cob").and_then(|s| s.median_px).unwrap_or(f64::NAN);
+        out.push(vec![
+            finding,
+            format!(
+                "median |CEE_IWC − CEE_CoB| = {m:.2} px over {} images (CoB's median CEE {cob_median:.2} px)",
+                diffs.len()
+            ),
+            if m <= 0.5 * cob_median.max(1.0) {
+                "agrees".into()
+            } else {
+                "disagrees".into()
+            },
+        ]);
+    } else {
+        out.push(not_run(&finding));
+    }
+
+    // 5. IWC best on regular elongated bodies (Toutatis, Gaspra).
+    let finding =
+        "IWC is best on regular elongated bodies (Toutatis (9,9,1), Gaspra (5,9,9))".to_string();
+    let cells: Vec<&FinalCell> = res
+        .final_paper
+        .iter()
+        .filter(|f| f.coords == [9, 9, 1] || f.coords == [5, 9, 9])
+        .collect();
+    if cells.is_empty() || stat("iwc").is_none() {
+        out.push(not_run(&finding));
+    } else {
+        let text: Vec<String> = cells
+            .iter()
+            .map(|f| {
+                format!(
+                    "{} {}: best {} ({} px), IWC {} px, CoB {} px",
+                    f.name,
+                    coords(f.coords),
+                    f.best.as_deref().unwrap_or("–"),
+                    px(f.best_cee_px),
+                    px(f.means.get("iwc").copied().flatten()),
+                    px(f.means.get("cob").copied().flatten()),
+                )
+            })
+            .collect();
+        let n_iwc = cells
+            .iter()
+            .filter(|f| f.best.as_deref() == Some("iwc"))
+            .count();
+        out.push(vec![
+            finding,
+            text.join("; "),
+            match n_iwc {
+                n if n == cells.len() => "agrees".into(),
+                0 => "disagrees".into(),
+                _ => "partly agrees".into(),
+            },
+        ]);
+    }
+
+    // 6. CLS excellent on near-spherical bodies, poor on irregular ones, max ≈ 100 px on Eros.
+    let finding = "CLS (binarised) is excellent on near-spherical bodies (layer 1), poor on irregular ones (layer 9); max ≈ 100 px, on Eros (9,5,5)".to_string();
+    match stat("cls-bin") {
+        Some(s) => {
+            let l1 = method_stats(rows, "cls-bin", |r| r.coords[0] == 1);
+            let l9 = method_stats(rows, "cls-bin", |r| r.coords[0] == 9);
+            let better = match (l1.median_px, l9.median_px) {
+                (Some(a), Some(b)) => Some(a < b),
+                _ => None,
+            };
+            let on_eros = s.max_at.as_ref().is_some_and(|(m, _, _)| m == "9-5-5");
+            out.push(vec![
+                finding,
+                format!(
+                    "median CEE layer 1 {} px, layer 9 {} px; max {} px at {}; Eros's worst view {} px",
+                    px(l1.median_px),
+                    px(l9.median_px),
+                    px(s.max_px),
+                    at(s),
+                    px(cee_at(rows, "cls-bin", [9, 5, 5], None))
+                ),
+                match (better, on_eros) {
+                    (Some(true), true) => "agrees".into(),
+                    (Some(true), false) => "agrees on the trend, not on where the max is".into(),
+                    (Some(false), _) => "disagrees".into(),
+                    (None, _) => "not in this run (needs layers 1 and 9)".into(),
+                },
+            ]);
+        }
+        None => out.push(not_run(&finding)),
+    }
+
+    // 7. EF max ≈ 30 px, best on some spherical and ellipsoidal bodies.
+    let finding =
+        "EF's max ≈ 30 px; best on some spherical and ellipsoidal bodies (layers 1–5)".to_string();
+    match stat("ef") {
+        Some(s) => {
+            let n = wins(res.final_paper, "ef", |f| f.coords[0] <= 5);
+            let total = res.final_paper.iter().filter(|f| f.coords[0] <= 5).count();
+            out.push(vec![
+                finding,
+                format!(
+                    "max {} px at {}; best paper method on {n} of {total} models of layers 1–5",
+                    px(s.max_px),
+                    at(s)
+                ),
+                if n > 0 && n < total {
+                    "agrees that it is best on some".into()
+                } else if n == 0 {
+                    "disagrees: best on none".into()
+                } else {
+                    "disagrees: best on all".into()
+                },
+            ]);
+        }
+        None => out.push(not_run(&finding)),
+    }
+
+    // 8. Toutatis EF in z.
+    let finding = "EF errs up to 15 px on Toutatis (9,9,1) in the z view".to_string();
+    match cee_at(rows, "ef", [9, 9, 1], Some(View::Z)) {
+        Some(e) => out.push(vec![
+            finding,
+            format!("{e:.2} px"),
+            if e > 5.0 {
+                "agrees that it is large".into()
+            } else {
+                "disagrees: small here".into()
+            },
+        ]),
+        None => out.push(not_run(&finding)),
+    }
+    out
+}
+
+fn document(res: &StudyResults, figures: &[PathBuf]) -> Vec<Block> {
+    let spec = res.spec;
+    let plan = res.plan;
+    let mut doc = Vec::new();
+    doc.push(Block::Heading(
+        1,
+        format!(
+            "Study `{}`{}",
+            spec.study.name,
+            if res.quick { " (quick run)" } else { "" }
+        ),
+    ));
+    if !spec.study.description.is_empty() {
+        doc.push(Block::Para(spec.study.description.clone()));
+    }
+    let n_models = res.final_paper.len();
+    let analog = res.cube.summary.analog;
+    doc.push(Block::Para(format!(
+        "{} models × {} views × {} methods = {} rows in `results.csv`. Shapes: {}.",
+        n_models,
+        res.views.len(),
+        res.methods.len(),
+        res.rows.len(),
+        if analog {
+            "the built-in ANALOG shapes (generated stand-ins, not the real models)"
+        } else {
+            "the real shape models (Hebe stands in for Parthenope)"
+        }
+    )));
+
+    doc.push(Block::Heading(2, "Setup".into()));
+    let d = plan.distance_in_radii();
+    let f = 0.5 * plan.resolution as f64 / (0.5 * plan.fov_deg).to_radians().tan();
+    let r_px = f * (1.0 / d).asin().tan();
+    let views: Vec<String> = res
+        .views
+        .iter()
+        .map(|v| format!("{v}: camera on {}, up {}", v.side(), v.up_name()))
+        .collect();
+    doc.push(Block::Table(
+        vec!["setting".into(), "value".into(), "source".into()],
+        vec![
+            vec!["image".into(), format!("{0}×{0} px, {1}° field of view, {2}-bit PNG (lossless), noiseless, no blur", plan.resolution, plan.fov_deg, plan.bits), "paper".into()],
+            vec!["views".into(), views.join("; "), "paper (axes); sides and up: this project".into()],
+            vec!["pointing".into(), "boresight on the centre of mass (volume centroid)".into(), "paper".into()],
+            vec!["framing".into(), format!("bounding sphere (radius 1) spans {:.0} % of the width: camera at {d:.3} radii, bounding radius {r_px:.1} px", 100.0 * plan.frame_fraction), "this project (the paper does not give it)".into()],
+            vec!["Sun".into(), format!("phase {}°, azimuth {}°", plan.phase_deg, plan.azimuth_deg), "paper (phase 0)".into()],
+            vec!["reflectance".into(), format!("{:?}", plan.brdf), "paper (Blender Principled defaults)".into()],
+            vec!["sampling".into(), format!("{} samples per pixel, {} lit path vertices", plan.spp, plan.max_bounces), "this project (measured, see README)".into()],
+        ],
+    ));
+    doc.push(Block::Table(
+        vec!["method".into(), "what".into()],
+        res.methods
+            .iter()
+            .map(|m| vec![format!("`{m}`"), label(m)])
+            .collect(),
+    ));
+
+    doc.push(Block::Heading(2, "Centre-of-mass error per method".into()));
+    doc.push(Block::Para(
+        "Over every image (each view of each model). CEE in pixels, and as a fraction of the bounding radius in pixels (comparable across framings).".into(),
+    ));
+    let stats: Vec<MethodStats> = res
+        .methods
+        .iter()
+        .map(|m| method_stats(res.rows, m, |_| true))
+        .collect();
+    doc.push(Block::Table(
+        [
+            "method",
+            "form",
+            "estimates",
+            "refused",
+            "max px",
+            "max at",
+            "mean px",
+            "median px",
+            "max",
+            "mean",
+            "median",
+        ]
+        .map(String::from)
+        .to_vec(),
+        stats
+            .iter()
+            .map(|s| {
+                vec![
+                    format!("`{}`", s.method),
+                    if s.paper_form { "paper" } else { "variant" }.into(),
+                    s.estimated.to_string(),
+                    if s.refused.is_empty() {
+                        "0".into()
+                    } else {
+                        s.refused
+                            .iter()
+                            .map(|(k, n)| format!("{n} {k}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    },
+                    px(s.max_px),
+                    s.max_at
+                        .as_ref()
+                        .map_or("–".into(), |(m, n, v)| format!("{n} {m} {v}")),
+                    px(s.mean_px),
+                    px(s.median_px),
+                    pct(s.max_rel),
+                    pct(s.mean_rel),
+                    pct(s.median_rel),
+                ]
+            })
+            .collect(),
+    ));
+
+    doc.push(Block::Heading(2, "Best method per layer".into()));
+    doc.push(Block::Para(
+        "Per layer, how many models each method is best on (smallest mean CEE over the views): first among the paper's methods (the final cube), then among all methods run.".into(),
+    ));
+    for (title, fin) in [
+        ("paper's methods", res.final_paper),
+        ("all methods", res.final_all),
+    ] {
+        let candidates: Vec<&String> = res
+            .methods
+            .iter()
+            .filter(|m| title == "all methods" || is_paper_form(m))
+            .collect();
+        let mut header = vec![format!("layer ({title})"), "models".into()];
+        header.extend(candidates.iter().map(|m| format!("`{m}`")));
+        header.push("median margin px".into());
+        let mut table = Vec::new();
+        for layer in 1..=9u8 {
+            let cells: Vec<&FinalCell> = fin.iter().filter(|f| f.coords[0] == layer).collect();
+            if cells.is_empty() {
+                continue;
+            }
+            let mut row = vec![layer.to_string(), cells.len().to_string()];
+            for m in &candidates {
+                row.push(
+                    cells
+                        .iter()
+                        .filter(|f| f.best.as_deref() == Some(m.as_str()))
+                        .count()
+                        .to_string(),
+                );
+            }
+            let mut margins: Vec<f64> = cells.iter().filter_map(|f| f.margin_px).collect();
+            row.push(px(super::cubes::median(&mut margins)));
+            table.push(row);
+        }
+        doc.push(Block::Table(header, table));
+    }
+
+    doc.push(Block::Heading(2, "The paper's findings beside ours".into()));
+    doc.push(Block::Para(
+        "Pixel values depend on the framing, which the paper does not state; where it matters compare the places and the trends, and the relative errors above.".into(),
+    ));
+    doc.push(Block::Table(
+        vec!["paper".into(), "this study".into(), "verdict".into()],
+        findings(res, &stats),
+    ));
+    let pairs: Vec<(&str, &str)> = [
+        ("cls-bin", "cls"),
+        ("ef", "ef-trim"),
+        ("ef", "ef-algebraic"),
+    ]
+    .into_iter()
+    .filter(|(a, b)| res.methods.iter().any(|m| m == a) && res.methods.iter().any(|m| m == b))
+    .collect();
+    if !pairs.is_empty() {
+        doc.push(Block::Heading(
+            2,
+            "The paper's forms beside this project's variants".into(),
+        ));
+        let mut table = Vec::new();
+        for (a, b) in pairs {
+            let (sa, sb) = (
+                stats.iter().find(|s| s.method == a).unwrap(),
+                stats.iter().find(|s| s.method == b).unwrap(),
+            );
+            let better = |x: Option<f64>, y: Option<f64>| match (x, y) {
+                (Some(x), Some(y)) if y < x => format!("`{b}`"),
+                (Some(_), Some(_)) => format!("`{a}`"),
+                _ => "–".into(),
+            };
+            table.push(vec![
+                format!("`{a}` vs `{b}`"),
+                format!("{} / {}", px(sa.max_px), px(sb.max_px)),
+                format!("{} / {}", px(sa.median_px), px(sb.median_px)),
+                better(sa.median_px, sb.median_px),
+            ]);
+        }
+        doc.push(Block::Table(
+            [
+                "paper form vs variant",
+                "max px",
+                "median px",
+                "lower median",
+            ]
+            .map(String::from)
+            .to_vec(),
+            table,
+        ));
+    }
+
+    doc.push(Block::Heading(2, "Figures".into()));
+    for f in figures
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "png"))
+    {
+        let stem = f.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        let caption = match stem {
+            s if s.starts_with("error_cube_") => format!("Error cube of `{}`", &s[11..]),
+            "final_cube" => "Final cube (paper's methods)".into(),
+            "final_cube_all" => "Final cube (all methods)".into(),
+            "final_cube_layers" => "Final cube, layer by layer".into(),
+            "cee_by_layer" => "CEE by layer".into(),
+            "contact_sheet" => {
+                "Renders with each method's estimate (dots) and the truth (cross)".into()
+            }
+            s => s.to_string(),
+        };
+        doc.push(Block::Figure(f.clone(), caption));
+    }
+
+    if !res.failures.is_empty() {
+        doc.push(Block::Heading(2, "Failures".into()));
+        doc.push(Block::List(
+            res.failures
+                .iter()
+                .map(|(n, e)| format!("`{n}`: {e}"))
+                .collect(),
+        ));
+    }
+    let t = res.timings;
+    doc.push(Block::Heading(2, "Time".into()));
+    doc.push(Block::Table(
+        [
+            "cube",
+            "renders",
+            "methods",
+            "tables, plots, report",
+            "total",
+        ]
+        .map(String::from)
+        .to_vec(),
+        vec![
+            [t.cube, t.render, t.methods, t.report, t.total]
+                .iter()
+                .map(|s| format!("{s:.1} s"))
+                .collect(),
+        ],
+    ));
+    doc
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Inline markup: `code` only.
+fn inline_html(text: &str) -> String {
+    let mut out = String::new();
+    for (k, part) in escape(text).split('`').enumerate() {
+        if k % 2 == 1 {
+            let _ = write!(out, "<code>{part}</code>");
+        } else {
+            out.push_str(part);
+        }
+    }
+    out
+}
+
+fn markdown(doc: &[Block], out: &Path) -> String {
+    let mut md = String::new();
+    for b in doc {
+        match b {
+            Block::Heading(l, t) => {
+                let _ = writeln!(md, "{} {t}\n", "#".repeat(*l as usize));
+            }
+            Block::Para(t) => {
+                let _ = writeln!(md, "{t}\n");
+            }
+            Block::List(items) => {
+                for i in items {
+                    let _ = writeln!(md, "- {i}");
+                }
+                md.push('\n');
+            }
+            Block::Table(h, rows) => {
+                let _ = writeln!(md, "| {} |", h.join(" | "));
+                let _ = writeln!(md, "|{}", " --- |".repeat(h.len()));
+                for r in rows {
+                    let cells: Vec<String> = r.iter().map(|c| c.replace('|', "\\|")).collect();
+                    let _ = writeln!(md, "| {} |", cells.join(" | "));
+                }
+                md.push('\n');
+            }
+            Block::Figure(path, caption) => {
+                let rel = path.strip_prefix(out).unwrap_or(path);
+                let _ = writeln!(md, "![{caption}]({})\n", rel.display());
+            }
+        }
+    }
+    md
+}
+
+fn html(doc: &[Block], title: &str) -> String {
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>\
+         body{{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}}\
+         table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left;vertical-align:top}}\
+         th{{background:#f0f0f0}}code{{background:#f4f4f4;padding:0 3px}}figure{{margin:1.5em 0}}\
+         figure svg,figure img{{max-width:100%;height:auto;border:1px solid #eee}}figcaption{{color:#555}}\
+         </style></head><body>\n",
+        escape(title)
+    );
+    for b in doc {
+        match b {
+            Block::Heading(l, t) => {
+                let _ = writeln!(h, "<h{l}>{}</h{l}>", inline_html(t));
+            }
+            Block::Para(t) => {
+                let _ = writeln!(h, "<p>{}</p>", inline_html(t));
+            }
+            Block::List(items) => {
+                h.push_str("<ul>");
+                for i in items {
+                    let _ = write!(h, "<li>{}</li>", inline_html(i));
+                }
+                h.push_str("</ul>\n");
+            }
+            Block::Table(head, rows) => {
+                h.push_str("<table><tr>");
+                for c in head {
+                    let _ = write!(h, "<th>{}</th>", inline_html(c));
+                }
+                h.push_str("</tr>\n");
+                for r in rows {
+                    h.push_str("<tr>");
+                    for c in r {
+                        let _ = write!(h, "<td>{}</td>", inline_html(c));
+                    }
+                    h.push_str("</tr>\n");
+                }
+                h.push_str("</table>\n");
+            }
+            Block::Figure(png, caption) => {
+                // SVG inline where there is one (sharp at any zoom), else the PNG as data.
+                let svg = png.with_extension("svg");
+                h.push_str("<figure>");
+                match std::fs::read_to_string(&svg) {
+                    Ok(text) => {
+                        let body = text.find("<svg").map_or(text.as_str(), |k| &text[k..]);
+                        h.push_str(body);
+                    }
+                    Err(_) => {
+                        if let Ok(bytes) = std::fs::read(png) {
+                            let _ = write!(
+                                h,
+                                "<img alt=\"{}\" src=\"data:image/png;base64,{}\">",
+                                escape(caption),
+                                base64::engine::general_purpose::STANDARD.encode(bytes)
+                            );
+                        }
+                    }
+                }
+                let _ = writeln!(
+                    h,
+                    "<figcaption>{}</figcaption></figure>",
+                    inline_html(caption)
+                );
+            }
+        }
+    }
+    h.push_str("</body></html>\n");
+    h
+}
+
+/// Writes `report.md` and `report.html` into `out`.
+pub fn write(out: &Path, res: &StudyResults, figures: &[PathBuf]) -> Result<()> {
+    let doc = document(res, figures);
+    write_text(&out.join("report.md"), &markdown(&doc, out))?;
+    write_text(
+        &out.join("report.html"),
+        &html(&doc, &format!("shapecube study {}", res.spec.study.name)),
+    )
+}

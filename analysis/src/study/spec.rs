@@ -1,0 +1,369 @@
+//! The study spec: one TOML file that describes a whole study: what is studied (`[study]`:
+//! name, shapes, views), how every image is rendered (`[render]`), which methods run on it
+//! (`[methods]`), and the shape cube (`[cube]`, see [`CubeSpec`]). Unknown keys are errors.
+//!
+//! ```toml
+//! [study]
+//! name = "paper"
+//! shapes = "../shapes"          # relative to this file; omit for the built-in analog shapes
+//! views = ["x", "y", "z"]
+//!
+//! [render]
+//! resolution = 1024
+//! fov_deg = 10.0
+//! frame_fraction = 0.8          # the unit bounding sphere spans this fraction of the width
+//! phase_deg = 0.0
+//! brdf = { model = "principled", base_color = 0.8, roughness = 0.5, specular = 0.5 }
+//! spp = 16
+//! max_bounces = 1
+//!
+//! [methods]
+//! run = ["cob", "iwc", "cls-bin", "cls", "ef"]
+//!
+//! [cube]
+//! name = "shapecube"
+//! ...                           # as documented in `cube::spec`
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use renderer::brdf::BrdfSpec;
+use serde::{Deserialize, Serialize};
+
+use super::cube::CubeSpec;
+use super::view::View;
+use crate::error::{AnalysisError, Result};
+use crate::methods;
+
+/// A whole study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudySpec {
+    /// What is studied.
+    pub study: StudyMeta,
+    /// How every image is rendered.
+    pub render: RenderPlan,
+    /// Which methods run on every image.
+    pub methods: MethodPlan,
+    /// The shape cube.
+    pub cube: CubeSpec,
+}
+
+/// The study's name, shapes and views.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyMeta {
+    /// Name, used in the report's title.
+    pub name: String,
+    /// One line on what the study is (shown in the report).
+    #[serde(default)]
+    pub description: String,
+    /// Directory of the base models, relative to the spec file; `None`: built-in analogs.
+    #[serde(default)]
+    pub shapes: Option<PathBuf>,
+    /// The views rendered of every model.
+    #[serde(default = "all_views")]
+    pub views: Vec<View>,
+}
+
+fn all_views() -> Vec<View> {
+    View::ALL.to_vec()
+}
+
+/// The rendering of every image: camera, framing, Sun, reflectance, sampling, sensor.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderPlan {
+    /// Width and height in pixels (square images).
+    #[serde(default = "default_resolution")]
+    pub resolution: u32,
+    /// Full field of view, degrees.
+    #[serde(default = "default_fov")]
+    pub fov_deg: f64,
+    /// Fraction of the image width spanned by the bounding sphere of the normalised model (its
+    /// largest vertex distance from the centre of mass); sets the camera distance.
+    #[serde(default = "default_fraction")]
+    pub frame_fraction: f64,
+    /// Phase angle, degrees.
+    #[serde(default)]
+    pub phase_deg: f64,
+    /// Sun azimuth in the image, degrees (CONVENTIONS §2).
+    #[serde(default)]
+    pub azimuth_deg: f64,
+    /// Reflectance model of every body.
+    pub brdf: BrdfSpec,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Path vertices lit by the Sun (1 = direct sunlight only).
+    pub max_bounces: u32,
+    /// ADC bits of the sensor image (PNG).
+    #[serde(default = "default_bits")]
+    pub bits: u32,
+    /// Seed of every image (each image's own seed is derived from it and the image's name).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// The smoke-test settings `--quick` uses.
+    #[serde(default)]
+    pub quick: QuickPlan,
+}
+
+/// What `--quick` changes: a small image and few samples.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuickPlan {
+    /// Width and height in pixels.
+    #[serde(default = "quick_resolution")]
+    pub resolution: u32,
+    /// Samples per pixel.
+    #[serde(default = "quick_spp")]
+    pub spp: u32,
+}
+
+impl Default for QuickPlan {
+    fn default() -> Self {
+        QuickPlan {
+            resolution: quick_resolution(),
+            spp: quick_spp(),
+        }
+    }
+}
+
+fn default_resolution() -> u32 {
+    1024
+}
+fn default_fov() -> f64 {
+    10.0
+}
+fn default_fraction() -> f64 {
+    0.8
+}
+fn default_bits() -> u32 {
+    8
+}
+fn default_seed() -> u64 {
+    1
+}
+fn quick_resolution() -> u32 {
+    256
+}
+fn quick_spp() -> u32 {
+    4
+}
+
+/// The methods run on every image.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MethodPlan {
+    /// Method names, as in `analyze --methods` (see `analysis::methods::REGISTRY`).
+    pub run: Vec<String>,
+}
+
+impl RenderPlan {
+    /// The plan `--quick` renders: the quick resolution, and at most the quick samples.
+    pub fn quick(&self) -> RenderPlan {
+        RenderPlan {
+            resolution: self.quick.resolution,
+            spp: self.spp.min(self.quick.spp),
+            ..self.clone()
+        }
+    }
+
+    /// Camera distance from the centre of mass, in units of the bounding radius, that puts the
+    /// bounding sphere at `frame_fraction` of the width: the sphere's limb projects to
+    /// `f / √(d² − 1)` pixels from the centre, so `d = √(1 + 1/(F·tan(fov/2))²)`.
+    pub fn distance_in_radii(&self) -> f64 {
+        let t = (0.5 * self.fov_deg).to_radians().tan();
+        (1.0 + 1.0 / (self.frame_fraction * t).powi(2)).sqrt()
+    }
+}
+
+impl StudySpec {
+    /// Reads and checks the spec at `path`.
+    pub fn load(path: &Path) -> Result<StudySpec> {
+        let text = std::fs::read_to_string(path).map_err(|e| AnalysisError::io(path, e))?;
+        StudySpec::parse(&text, path)
+    }
+
+    /// Parses and checks spec text; `path` names the file in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<StudySpec> {
+        let spec: StudySpec = toml::from_str(text).map_err(|e| AnalysisError::SpecSyntax {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })?;
+        spec.validate()
+            .map_err(|(key, message)| AnalysisError::Spec {
+                path: path.to_owned(),
+                key,
+                message,
+            })?;
+        spec.cube.check(path)?;
+        Ok(spec)
+    }
+
+    /// The shapes directory, resolved against the spec file's directory.
+    pub fn shapes_dir(&self, spec_path: &Path) -> Option<PathBuf> {
+        let dir = self.study.shapes.as_ref()?;
+        Some(if dir.is_absolute() {
+            dir.clone()
+        } else {
+            spec_path.parent().unwrap_or(Path::new(".")).join(dir)
+        })
+    }
+
+    /// Checks every value; on failure the dotted key and the problem.
+    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+        let bad = |key: &str, message: String| Err((key.to_string(), message));
+        if self.study.views.is_empty() {
+            return bad("study.views", "needs at least one of x, y, z".into());
+        }
+        let mut seen = Vec::new();
+        for v in &self.study.views {
+            if seen.contains(v) {
+                return bad("study.views", format!("{v} is listed twice"));
+            }
+            seen.push(*v);
+        }
+        let r = &self.render;
+        for (key, px) in [
+            ("render.resolution", r.resolution),
+            ("render.quick.resolution", r.quick.resolution),
+        ] {
+            if !(16..=16384).contains(&px) {
+                return bad(key, format!("must be in 16..=16384 pixels, got {px}"));
+            }
+        }
+        if !(r.fov_deg.is_finite() && r.fov_deg > 0.0 && r.fov_deg < 170.0) {
+            return bad(
+                "render.fov_deg",
+                format!("must be in (0, 170), got {}", r.fov_deg),
+            );
+        }
+        if !(r.frame_fraction.is_finite() && r.frame_fraction > 0.0 && r.frame_fraction <= 1.0) {
+            return bad(
+                "render.frame_fraction",
+                format!(
+                    "must be in (0, 1] (1: the bounding sphere touches the frame), got {}",
+                    r.frame_fraction
+                ),
+            );
+        }
+        if !(r.phase_deg.is_finite() && (0.0..180.0).contains(&r.phase_deg)) {
+            return bad(
+                "render.phase_deg",
+                format!("must be in [0, 180), got {}", r.phase_deg),
+            );
+        }
+        if !r.azimuth_deg.is_finite() {
+            return bad("render.azimuth_deg", "must be finite".into());
+        }
+        r.brdf
+            .validate()
+            .map_err(|(k, m)| (format!("render.brdf.{k}"), m))?;
+        for (key, spp) in [("render.spp", r.spp), ("render.quick.spp", r.quick.spp)] {
+            if spp == 0 || spp > 1 << 20 {
+                return bad(key, format!("must be in 1..=1048576, got {spp}"));
+            }
+        }
+        if r.max_bounces == 0 || r.max_bounces > 64 {
+            return bad(
+                "render.max_bounces",
+                format!("must be in 1..=64, got {}", r.max_bounces),
+            );
+        }
+        if !(1..=16).contains(&r.bits) {
+            return bad("render.bits", format!("must be in 1..=16, got {}", r.bits));
+        }
+        if self.methods.run.is_empty() {
+            return bad("methods.run", "needs at least one method".into());
+        }
+        for (k, name) in self.methods.run.iter().enumerate() {
+            if let Err(e) = methods::by_name(name, &methods::Options::default()) {
+                return bad(&format!("methods.run[{k}]"), e.to_string());
+            }
+            if self.methods.run[..k].contains(name) {
+                return bad(
+                    &format!("methods.run[{k}]"),
+                    format!("{name} is listed twice"),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> (PathBuf, StudySpec) {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/studies/paper.toml");
+        let spec = StudySpec::load(&path).expect("the shipped paper study parses");
+        (path, spec)
+    }
+
+    #[test]
+    fn the_paper_study_is_as_published() {
+        let (path, s) = paper();
+        assert_eq!(s.render.resolution, 1024);
+        assert_eq!(s.render.fov_deg, 10.0);
+        assert_eq!(s.render.bits, 8);
+        assert_eq!(s.render.phase_deg, 0.0);
+        assert_eq!(
+            s.render.brdf,
+            BrdfSpec::Principled {
+                base_color: 0.8,
+                roughness: 0.5,
+                metallic: 0.0,
+                specular: 0.5
+            }
+        );
+        assert_eq!(s.study.views, View::ALL.to_vec());
+        for m in ["cob", "iwc", "cls-bin", "cls", "ef"] {
+            assert!(s.methods.run.iter().any(|r| r == m), "{m} runs");
+        }
+        let shapes = s.shapes_dir(&path).unwrap();
+        assert!(shapes.join("eros.obj").is_file(), "{}", shapes.display());
+    }
+
+    #[test]
+    fn camera_distance_frames_the_bounding_sphere() {
+        let (_, s) = paper();
+        let d = s.render.distance_in_radii();
+        // A unit sphere at distance d: limb at f·tan(asin(1/d)) pixels from the centre.
+        let f = 512.0 / 5f64.to_radians().tan();
+        let limb = f * (1.0 / d).asin().tan();
+        assert!((limb - 0.8 * 512.0).abs() < 1e-9, "{limb}");
+        assert!((d - 14.32).abs() < 0.01, "{d}");
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let (path, s) = paper();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let cases = [
+            (
+                "frame_fraction = 0.8",
+                "frame_fraction = 1.5",
+                "render.frame_fraction",
+            ),
+            ("spp = ", "spp = 0 #", "render.spp"),
+            ("\"cob\",", "\"nope\",", "methods.run[0]"),
+            (
+                "views = [\"x\", \"y\", \"z\"]",
+                "views = [\"x\", \"x\"]",
+                "study.views",
+            ),
+        ];
+        for (from, to, key) in cases {
+            assert!(text.contains(from), "{from}");
+            let bad = text.replacen(from, to, 1);
+            let e = StudySpec::parse(&bad, &path).unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("paper.toml"), "{e}");
+        }
+        let e = StudySpec::parse(&text.replacen("[render]", "[render]\ncolour = 1", 1), &path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field") && e.contains("colour"), "{e}");
+        assert_eq!(s.validate(), Ok(()));
+    }
+}

@@ -1,0 +1,208 @@
+//! The study's results table: one [`Row`] per model × view × method, written as `results.csv`
+//! and `results.json`. A method that declined to estimate has its row too, with the refusal's
+//! code and message instead of numbers: no row is ever missing.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::view::View;
+use crate::error::{AnalysisError, Result};
+
+/// One method's result on one image of the study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// The model's file stem, `l-r-c`.
+    pub model: String,
+    /// Cube coordinates (layer, row, column).
+    pub coords: [u8; 3],
+    /// The model's name (a base's body, or `A ⊕ B` with weights).
+    pub name: String,
+    /// `base` or `morph`.
+    pub kind: String,
+    /// The view.
+    pub view: View,
+    /// The method's name.
+    pub method: String,
+    /// Whether the method is the paper's form (else this project's variant).
+    pub paper_form: bool,
+    /// Estimated centre, image coordinates (CONVENTIONS §1); `None` when refused.
+    pub u: Option<f64>,
+    /// See `u`.
+    pub v: Option<f64>,
+    /// The true centre: projection of the centre of mass.
+    pub com_u: f64,
+    /// See `com_u`.
+    pub com_v: f64,
+    /// Centre-of-mass error, pixels.
+    pub cee_px: Option<f64>,
+    /// Centre-of-mass error as a fraction of the apparent radius of the model's bounding
+    /// sphere (the same for every model of a study: comparable across framings).
+    pub cee_rel: Option<f64>,
+    /// Apparent radius the method measured (CLS, EF).
+    pub radius_px: Option<f64>,
+    /// Range estimated from the measured radius (CLS, EF).
+    pub range: Option<f64>,
+    /// The true range (camera to centre of mass).
+    pub true_range: f64,
+    /// Apparent radius of the bounding sphere, pixels.
+    pub bounding_radius_px: f64,
+    /// Seconds the method took on this image.
+    pub seconds: f64,
+    /// The refusal's code (`blank`, `border`, `no_limb`, …), when the method declined.
+    pub refusal: Option<String>,
+    /// The refusal's message.
+    pub refusal_message: Option<String>,
+}
+
+/// The CSV header, in the order of [`Row::csv_line`].
+pub const CSV_HEADER: &str = "model,layer,row,column,name,kind,view,method,paper_form,u,v,com_u,com_v,\
+cee_px,cee_rel,radius_px,range,true_range,bounding_radius_px,seconds,refusal,refusal_message";
+
+fn num(x: Option<f64>) -> String {
+    x.map(|x| format!("{x}")).unwrap_or_default()
+}
+
+/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
+pub fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+impl Row {
+    /// The row as one CSV line (no line break), columns as [`CSV_HEADER`].
+    pub fn csv_line(&self) -> String {
+        let [l, r, c] = self.coords;
+        [
+            self.model.clone(),
+            l.to_string(),
+            r.to_string(),
+            c.to_string(),
+            csv_field(&self.name),
+            self.kind.clone(),
+            self.view.to_string(),
+            self.method.clone(),
+            self.paper_form.to_string(),
+            num(self.u),
+            num(self.v),
+            num(Some(self.com_u)),
+            num(Some(self.com_v)),
+            num(self.cee_px),
+            num(self.cee_rel),
+            num(self.radius_px),
+            num(self.range),
+            num(Some(self.true_range)),
+            num(Some(self.bounding_radius_px)),
+            format!("{:.6}", self.seconds),
+            self.refusal.clone().unwrap_or_default(),
+            csv_field(self.refusal_message.as_deref().unwrap_or("")),
+        ]
+        .join(",")
+    }
+}
+
+/// Writes `bytes` to `path` atomically.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    Ok(renderer::output::write_atomically(path, |w| {
+        std::io::Write::write_all(w, bytes)
+    })?)
+}
+
+/// Writes `text` to `path` atomically.
+pub fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_bytes(path, text.as_bytes())
+}
+
+/// Writes `value` as pretty JSON to `path` atomically.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| AnalysisError::Output {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })?;
+    write_text(path, &(text + "\n"))
+}
+
+/// Writes `results.csv` and `results.json` in `dir`.
+pub fn write_results(dir: &Path, rows: &[Row]) -> Result<()> {
+    let mut csv = String::with_capacity(rows.len() * 160);
+    csv.push_str(CSV_HEADER);
+    csv.push('\n');
+    for r in rows {
+        let _ = writeln!(csv, "{}", r.csv_line());
+    }
+    write_text(&dir.join("results.csv"), &csv)?;
+    write_json(&dir.join("results.json"), &rows)
+}
+
+/// Reads the rows of a `results.json`.
+pub fn read_results(path: &Path) -> Result<Vec<Row>> {
+    let text = std::fs::read_to_string(path).map_err(|e| AnalysisError::io(path, e))?;
+    serde_json::from_str(&text)
+        .map_err(|e| AnalysisError::Invalid(format!("{}: {e}", path.display())))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    pub(crate) fn row(coords: [u8; 3], view: View, method: &str, cee: Option<f64>) -> Row {
+        Row {
+            model: format!("{}-{}-{}", coords[0], coords[1], coords[2]),
+            coords,
+            name: "Eros".into(),
+            kind: "base".into(),
+            view,
+            method: method.into(),
+            paper_form: true,
+            u: cee.map(|c| 512.0 + c),
+            v: cee.map(|_| 512.0),
+            com_u: 512.0,
+            com_v: 512.0,
+            cee_px: cee,
+            cee_rel: cee.map(|c| c / 409.6),
+            radius_px: None,
+            range: None,
+            true_range: 14.3,
+            bounding_radius_px: 409.6,
+            seconds: 0.01,
+            refusal: cee.is_none().then(|| "no_limb".into()),
+            refusal_message: cee
+                .is_none()
+                .then(|| "no usable limb: 3 points, need 6".into()),
+        }
+    }
+
+    #[test]
+    fn csv_lines_have_every_column_and_quote_text() {
+        let columns = CSV_HEADER.split(',').count();
+        let ok = row([9, 5, 5], View::Z, "cob", Some(1.5));
+        assert_eq!(ok.csv_line().split(',').count(), columns);
+        let refused = row([9, 5, 5], View::Z, "ef", None);
+        let line = refused.csv_line();
+        assert!(
+            line.ends_with(",no_limb,\"no usable limb: 3 points, need 6\""),
+            "{line}"
+        );
+        assert_eq!(csv_field("a\"b"), "\"a\"\"b\"");
+    }
+
+    #[test]
+    fn results_round_trip_through_json() {
+        let dir = tempfile::tempdir().unwrap();
+        let rows = vec![
+            row([1, 5, 5], View::X, "cob", Some(0.25)),
+            row([1, 5, 5], View::X, "ef", None),
+        ];
+        write_results(dir.path(), &rows).unwrap();
+        assert_eq!(
+            read_results(&dir.path().join("results.json")).unwrap(),
+            rows
+        );
+        let csv = std::fs::read_to_string(dir.path().join("results.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 3);
+    }
+}
