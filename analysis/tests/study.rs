@@ -1,0 +1,240 @@
+//! `study run` end to end, on the real shape models the project carries, in its `--quick` form:
+//! every row present, refusals as data, the true centre at the image centre, the final cube as
+//! the argmin of the mean CEE, resuming after a kill without rendering anything twice, and a
+//! changed spec redoing exactly what it changes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant, SystemTime};
+
+use analysis::study::table::read_results;
+use analysis::study::{RunOptions, StudySpec, View, run_study};
+
+const ONLY: &str = "1-5-5,5-9-9,9-5-5,9-9-1";
+
+fn paper_spec(dir: &Path) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let text = std::fs::read_to_string(root.join("scenes/studies/paper.toml")).unwrap();
+    let shapes = root.join("scenes/shapes").canonicalize().unwrap();
+    let text = text.replacen(
+        "shapes = \"../shapes\"",
+        &format!("shapes = {:?}", shapes.display().to_string()),
+        1,
+    );
+    let path = dir.join("paper.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn only() -> Vec<[u8; 3]> {
+    ONLY.split(',')
+        .map(|g| {
+            let v: Vec<u8> = g.split('-').map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+/// Modification times of the complete renders (their sidecars) in `renders`.
+fn sidecar_times(renders: &Path) -> BTreeMap<String, SystemTime> {
+    std::fs::read_dir(renders)
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter(|e| e.path().extension().is_some_and(|x| x == "json"))
+                .map(|e| {
+                    (
+                        e.file_name().to_string_lossy().into_owned(),
+                        e.metadata().unwrap().modified().unwrap(),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn quick_study_is_complete_consistent_and_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec_path = paper_spec(tmp.path());
+    let out = tmp.path().join("out");
+    let spec = StudySpec::load(&spec_path).unwrap();
+    let opts = RunOptions {
+        out_dir: out.clone(),
+        quick: true,
+        only: Some(only()),
+        views: None,
+    };
+
+    // A run killed mid-way: start the binary, kill it once the first renders are complete.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_study"))
+        .args([
+            "run",
+            spec_path.to_str().unwrap(),
+            "--quick",
+            "--only",
+            ONLY,
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let renders = out.join("renders");
+    let t0 = Instant::now();
+    while sidecar_times(&renders).is_empty() && t0.elapsed() < Duration::from_secs(600) {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let before = sidecar_times(&renders);
+    assert!(!before.is_empty(), "the killed run completed no render");
+    // No half-written file is left under its final name: every PNG there decodes whole.
+    for e in std::fs::read_dir(&renders).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_some_and(|x| x == "png") {
+            analysis::read_image(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        }
+    }
+
+    // Restarted: renders only what the killed run did not finish.
+    let images = only().len() * 3;
+    let outcome = run_study(&spec, &spec_path, &opts, &|_| {}).unwrap();
+    assert_eq!(outcome.images, images);
+    assert_eq!(outcome.rendered, images - before.len(), "renders redone");
+    assert!(outcome.failures.is_empty(), "{:?}", outcome.failures);
+    let after = sidecar_times(&renders);
+    for (name, t) in &before {
+        assert_eq!(after.get(name), Some(t), "{name} was rendered twice");
+    }
+
+    // Every model × view × method row, each a finite CEE or a refusal with its reason.
+    let rows = read_results(&out.join("results.json")).unwrap();
+    assert_eq!(rows.len(), images * spec.methods.run.len());
+    for c in only() {
+        for v in View::ALL {
+            for m in &spec.methods.run {
+                let row = rows
+                    .iter()
+                    .find(|r| r.coords == c && r.view == v && &r.method == m)
+                    .unwrap_or_else(|| panic!("no row for {c:?} {v} {m}"));
+                match row.cee_px {
+                    Some(e) => {
+                        assert!(e.is_finite() && e >= 0.0, "{row:?}");
+                        assert!(row.refusal.is_none());
+                        let rel = row.cee_rel.unwrap();
+                        assert!((rel - e / row.bounding_radius_px).abs() < 1e-12);
+                    }
+                    None => {
+                        assert!(!row.refusal.as_deref().unwrap_or("").is_empty(), "{row:?}");
+                        assert!(row.refusal_message.is_some());
+                    }
+                }
+                // Ideal pointing: the centre of mass projects to the image centre.
+                let centre = 0.5 * spec.render.quick.resolution as f64;
+                assert!(
+                    (row.com_u - centre).abs() < 1e-6 && (row.com_v - centre).abs() < 1e-6,
+                    "{row:?}"
+                );
+            }
+        }
+    }
+
+    // The final cube is the argmin of the mean CEE over views among the paper's methods.
+    let fin: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("final_cube.json")).unwrap())
+            .unwrap();
+    let paper = ["cob", "iwc", "cls-bin", "ef"];
+    for cell in fin["paper_methods"].as_array().unwrap() {
+        let coords: Vec<u8> = serde_json::from_value(cell["coords"].clone()).unwrap();
+        let mut best: Option<(f64, &str)> = None;
+        for m in paper {
+            let cees: Vec<Option<f64>> = rows
+                .iter()
+                .filter(|r| r.coords[..] == coords[..] && r.method == m)
+                .map(|r| r.cee_px)
+                .collect();
+            if cees.len() == 3 && cees.iter().all(Option::is_some) {
+                let mean = cees.iter().map(|c| c.unwrap()).sum::<f64>() / 3.0;
+                if best.is_none_or(|b| mean < b.0) {
+                    best = Some((mean, m));
+                }
+            }
+        }
+        assert_eq!(cell["best"].as_str(), best.map(|b| b.1), "{cell}");
+    }
+    for file in [
+        "results.csv",
+        "error_cubes.csv",
+        "error_cubes.json",
+        "final_cube.csv",
+        "report.md",
+        "report.html",
+        "plots/final_cube.svg",
+        "plots/error_cube_cob.png",
+        "plots/cee_by_layer.png",
+        "plots/contact_sheet.png",
+    ] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("data:image/png;base64,"));
+
+    // Run again: nothing to render, nothing to estimate.
+    let again = run_study(&spec, &spec_path, &opts, &|_| {}).unwrap();
+    assert_eq!((again.rendered, again.estimated), (0, 0));
+
+    // A changed spec redoes exactly what it changes: a method dropped costs nothing, a method
+    // added costs only its estimates, and fewer samples re-render every image.
+    let mut fewer = spec.clone();
+    fewer.methods.run.retain(|m| m != "cls");
+    let o = run_study(&fewer, &spec_path, &opts, &|_| {}).unwrap();
+    assert_eq!((o.rendered, o.estimated, o.rows), (0, 0, images * 4));
+    let o = run_study(&spec, &spec_path, &opts, &|_| {}).unwrap();
+    assert_eq!((o.rendered, o.estimated), (0, 0), "cached estimates reused");
+    let mut one_view = spec.clone();
+    one_view.render.quick.spp = 2;
+    let o = run_study(
+        &one_view,
+        &spec_path,
+        &RunOptions {
+            views: Some(vec![View::Z]),
+            ..opts.clone()
+        },
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(o.rendered, only().len());
+    assert_eq!(o.estimated, only().len() * spec.methods.run.len());
+}
+
+#[test]
+fn bad_arguments_are_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let spec_path = paper_spec(tmp.path());
+    let run = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_study"))
+            .arg("run")
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let spec = spec_path.to_str().unwrap();
+    let out = tmp.path().join("o");
+    let out = out.to_str().unwrap();
+    let (ok, e) = run(&[spec, "--out", out, "--only", "1-5-x"]);
+    assert!(!ok && e.contains("--only") && e.contains("1-5-x"), "{e}");
+    let (ok, e) = run(&[spec, "--out", out, "--views", "x,w"]);
+    assert!(!ok && e.contains("--views") && e.contains("\"w\""), "{e}");
+    let (ok, e) = run(&["/nope.toml", "--out", out]);
+    assert!(!ok && e.contains("/nope.toml"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
