@@ -12,7 +12,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::layout::{ModelKind, ModelPlan, plan};
+use super::layout::{ModelKind, ModelPlan};
 use renderer::geometry::ClosestPoint;
 use renderer::geometry::analogs::{self, Analog};
 use renderer::geometry::detail::apply_detail;
@@ -24,7 +24,7 @@ use renderer::geometry::refine;
 use super::morph::{MorphStats, Target, morph};
 use super::normalise::{Normalisation, normalise};
 use super::sheet::{Views, render_views, write_contact_sheet};
-use super::spec::{Coord, CubeSpec};
+use super::spec::{Coord, CubeSpec, plan};
 use renderer::RenderError;
 
 use crate::error::{AnalysisError, Result};

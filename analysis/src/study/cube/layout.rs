@@ -3,15 +3,33 @@
 //! Intermediates lie on lines between two bases: for a weight `w` on the first end `A`, the
 //! model sits at `A + (1 − w)·(B − A)` (it must be a whole coordinate) and is
 //! `w·A ⊕ (1 − w)·B`.
+//!
+//! This module knows the grid only (coordinates, lines, weights), not the cube spec: the spec
+//! ([`super::spec`]) builds on it and checks its layout with [`expand`].
 
-use super::spec::{Coord, CubeSpec, LineSpec};
+use serde::{Deserialize, Serialize};
+
+/// A cube coordinate `(layer, row, column)`, each 1..=9.
+pub type Coord = [u8; 3];
+
+/// A line from one base to another; intermediates keep the topology of `from` and carry the
+/// weights on `from`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineSpec {
+    /// The first end (S1).
+    pub from: Coord,
+    /// The second end (S2).
+    pub to: Coord,
+}
 
 /// How one model of the cube is made.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ModelKind {
-    /// A base model: index into [`CubeSpec::bases`].
+    /// A base model: index into the bases (the spec's
+    /// [`bases`](super::spec::CubeSpec::bases), in order).
     Base(usize),
-    /// `w·S1 ⊕ (1 − w)·S2` with S1, S2 indices into [`CubeSpec::bases`].
+    /// `w·S1 ⊕ (1 − w)·S2` with S1, S2 indices into the bases.
     Morph {
         /// The first end (topology donor, weight `w`).
         s1: usize,
@@ -34,25 +52,33 @@ pub struct ModelPlan {
 impl ModelPlan {
     /// The file stem `l-r-c`.
     pub fn stem(&self) -> String {
-        format!("{}-{}-{}", self.coords[0], self.coords[1], self.coords[2])
+        stem(self.coords)
     }
 }
 
-/// Expands the spec into the list of models (bases first, then intermediates line by line),
-/// checking that line ends are bases, positions are whole coordinates and no two models share
-/// a coordinate.
-pub fn plan(spec: &CubeSpec) -> Result<Vec<ModelPlan>, String> {
-    let base_at = |c: Coord| spec.bases.iter().position(|b| b.coords == c);
-    let mut out: Vec<ModelPlan> = spec
-        .bases
+/// The file stem `l-r-c` of a coordinate.
+pub fn stem(c: Coord) -> String {
+    format!("{}-{}-{}", c[0], c[1], c[2])
+}
+
+/// Expands bases (their coordinates, in spec order), lines and weights into the list of models
+/// (bases first, then intermediates line by line), checking that line ends are bases,
+/// positions are whole coordinates and no two models share a coordinate.
+pub fn expand(
+    bases: &[Coord],
+    lines: &[LineSpec],
+    weights: &[f64],
+) -> Result<Vec<ModelPlan>, String> {
+    let base_at = |c: Coord| bases.iter().position(|&b| b == c);
+    let mut out: Vec<ModelPlan> = bases
         .iter()
         .enumerate()
-        .map(|(i, b)| ModelPlan {
-            coords: b.coords,
+        .map(|(i, &coords)| ModelPlan {
+            coords,
             kind: ModelKind::Base(i),
         })
         .collect();
-    for (li, line) in spec.lines.iter().enumerate() {
+    for (li, line) in lines.iter().enumerate() {
         let s1 = base_at(line.from)
             .ok_or_else(|| format!("line {}: {:?} is not a base coordinate", li + 1, line.from))?;
         let s2 = base_at(line.to)
@@ -60,7 +86,7 @@ pub fn plan(spec: &CubeSpec) -> Result<Vec<ModelPlan>, String> {
         if s1 == s2 {
             return Err(format!("line {}: both ends are {:?}", li + 1, line.from));
         }
-        for &w in &spec.weights {
+        for &w in weights {
             let mut c = [0u8; 3];
             for (k, ck) in c.iter_mut().enumerate() {
                 let a = line.from[k] as f64;
@@ -136,4 +162,42 @@ pub fn standard_lines() -> Vec<LineSpec> {
         lines.push(ordered([5, 5, 5], [9, r, c]));
     }
     lines
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn expand_checks_the_layout() {
+        let bases = [[1, 1, 1], [1, 1, 9]];
+        let line = [LineSpec {
+            from: [1, 1, 1],
+            to: [1, 1, 9],
+        }];
+        let m = expand(&bases, &line, &[0.75, 0.5, 0.25]).unwrap();
+        let cs: Vec<Coord> = m.iter().map(|m| m.coords).collect();
+        assert_eq!(cs, [[1, 1, 1], [1, 1, 9], [1, 1, 3], [1, 1, 5], [1, 1, 7]]);
+        assert!(
+            expand(&bases, &line, &[0.6])
+                .unwrap_err()
+                .contains("falls between")
+        );
+        let off = [LineSpec {
+            from: [1, 1, 1],
+            to: [1, 1, 8],
+        }];
+        assert!(
+            expand(&bases, &off, &[0.5])
+                .unwrap_err()
+                .contains("not a base")
+        );
+        // Two lines through the same point.
+        let both = [line[0], line[0]];
+        assert!(
+            expand(&bases, &both, &[0.5])
+                .unwrap_err()
+                .contains("two models")
+        );
+    }
 }

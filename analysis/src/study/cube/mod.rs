@@ -21,7 +21,7 @@ pub mod sheet;
 pub mod spec;
 
 pub use build::{BuildOptions, CubeReport, ModelRecord, Progress, build_cube};
-pub use layout::{ModelKind, ModelPlan, plan, standard_lines};
+pub use layout::{Coord, LineSpec, ModelKind, ModelPlan, standard_lines};
 pub use morph::{MorphOptions, Projection, Target, morph};
 pub use normalise::normalise;
-pub use spec::CubeSpec;
+pub use spec::{CubeSpec, plan};

@@ -6,14 +6,14 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::layout::{ModelPlan, expand};
 use super::morph::{MorphOptions, Projection};
 use renderer::RenderError;
 use renderer::geometry::detail::DetailSpec;
 
 use crate::error::{AnalysisError, Result};
 
-/// A cube coordinate `(layer, row, column)`, each 1..=9.
-pub type Coord = [u8; 3];
+pub use super::layout::{Coord, LineSpec};
 
 /// The whole cube specification.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -205,17 +205,6 @@ impl BaseSpec {
     }
 }
 
-/// A line from one base to another; intermediates keep the topology of `from` and carry the
-/// weights on `from`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LineSpec {
-    /// The first end (S1).
-    pub from: Coord,
-    /// The second end (S2).
-    pub to: Coord,
-}
-
 impl CubeSpec {
     /// Reads and parses a cube spec; errors name the file and the key.
     pub fn load(path: &Path) -> Result<CubeSpec> {
@@ -275,11 +264,18 @@ impl CubeSpec {
         }
         self.detail.validate(path)?;
         // The layout itself (duplicate coordinates, line ends) is checked by `plan`.
-        super::layout::plan(self).map_err(|message| AnalysisError::Spec {
+        plan(self).map_err(|message| AnalysisError::Spec {
             path: path.to_path_buf(),
             key: "lines".into(),
             message,
         })?;
         Ok(())
     }
+}
+
+/// Expands the spec into the list of models (bases first, then intermediates line by line;
+/// see [`expand`] for the checks).
+pub fn plan(spec: &CubeSpec) -> std::result::Result<Vec<ModelPlan>, String> {
+    let bases: Vec<Coord> = spec.bases.iter().map(|b| b.coords).collect();
+    expand(&bases, &spec.lines, &spec.weights)
 }
