@@ -5,7 +5,8 @@
 //! operator ⊕ ([`morph`]): `S_w = w·S1 ⊕ (1 − w)·S2`. Every model is normalised ([`normalise`]):
 //! centre of mass at the origin, principal axes along x (longest) / y / z (shortest), largest
 //! vertex distance 1. [`build`] writes the cube to disk (one OBJ and record per model,
-//! `cube.json`, a contact sheet), resumably.
+//! `cube.json`, a contact sheet), resumably ([`resume`]); [`records`] is the schema of what it
+//! writes.
 //!
 //! Base models come from a shapes directory (the project's `scenes/shapes/`), or, without one,
 //! from the renderer's built-in analogs ([`renderer::geometry::analogs`]: generated shapes with
@@ -17,11 +18,15 @@ pub mod build;
 pub mod layout;
 pub mod morph;
 pub mod normalise;
+pub mod records;
+pub mod resume;
 pub mod sheet;
 pub mod spec;
 
-pub use build::{BuildOptions, CubeReport, ModelRecord, Progress, build_cube};
+pub use build::{BuildOptions, Progress, build_cube};
 pub use layout::{Coord, LineSpec, ModelKind, ModelPlan, standard_lines};
 pub use morph::{MorphOptions, Projection, Target, morph};
 pub use normalise::normalise;
+pub use records::{CubeReport, ModelRecord, Parents, Quality, RecordKind, Summary, summarise};
+pub use resume::RECIPE_VERSION;
 pub use spec::{CubeSpec, plan};
