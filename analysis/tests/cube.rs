@@ -5,8 +5,10 @@ use std::path::{Path, PathBuf};
 
 use analysis::study::cube::layout::ModelKind;
 use analysis::study::cube::morph::{MorphOptions, Target, morph};
-use analysis::study::cube::spec::LineSpec;
-use analysis::study::cube::{BuildOptions, CubeSpec, build_cube, normalise, plan, standard_lines};
+use analysis::study::cube::{
+    BuildOptions, CubeReport, CubeSpec, LineSpec, RecordKind, build_cube, normalise, plan,
+    standard_lines,
+};
 use renderer::geometry::TriMesh;
 use renderer::geometry::refine;
 
@@ -187,6 +189,7 @@ fn missing_or_bad_base_files_are_named_in_the_error() {
         shapes_dir: Some(shapes.clone()),
         out_dir: dir.path().join("out"),
         force: false,
+        only: None,
     };
     let e = build_cube(
         &tiny_spec(["a.obj", "missing.obj", "a.obj"]),
@@ -218,6 +221,7 @@ fn analog_cube_builds_resumes_and_records_quality() {
         shapes_dir: None,
         out_dir: dir.path().to_path_buf(),
         force: false,
+        only: None,
     };
     let r = build_cube(&spec, &opts, &|_| {}).unwrap();
     assert_eq!((r.built, r.reused, r.models.len()), (9, 0, 9));
@@ -254,6 +258,79 @@ fn analog_cube_builds_resumes_and_records_quality() {
 }
 
 #[test]
+fn only_builds_the_selection_and_a_full_build_reuses_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = tiny_spec(["x.obj", "y.obj", "z.obj"]);
+    // A morph of 1-1-1 and 1-1-9 (neither selected) and the base 1-5-5.
+    let opts = BuildOptions {
+        shapes_dir: None,
+        out_dir: dir.path().to_path_buf(),
+        force: false,
+        only: Some(vec![[1, 5, 5], [1, 1, 3], [1, 5, 5]]),
+    };
+    let r = build_cube(&spec, &opts, &|_| {}).unwrap();
+    assert_eq!((r.built, r.reused, r.models.len()), (2, 0, 2));
+    let stems: Vec<&str> = r.models.iter().map(|m| m.stem.as_str()).collect();
+    assert_eq!(stems, ["1-5-5", "1-1-3"]);
+    assert_eq!(r.models[0].kind, RecordKind::Base);
+    assert_eq!(r.models[1].kind, RecordKind::Morph);
+    assert_eq!(
+        (r.summary.models, r.summary.bases, r.summary.morphs),
+        (2, 1, 1)
+    );
+    // The parents were loaded for the morph, not written.
+    for stem in ["1-1-1", "1-1-9", "1-1-5"] {
+        assert!(!dir.path().join(format!("{stem}.obj")).exists(), "{stem}");
+    }
+    let text = std::fs::read_to_string(dir.path().join("cube.json")).unwrap();
+    assert!(
+        text.contains(r#""kind": "base""#) && text.contains(r#""kind": "morph""#),
+        "{text}"
+    );
+    let listed: CubeReport = serde_json::from_str(&text).unwrap();
+    assert_eq!(listed.models.len(), 2);
+    let partial_sheet = listed.contact_sheet_hash.clone();
+    // The full build keeps the two and builds the other seven.
+    let full = BuildOptions { only: None, ..opts };
+    let r2 = build_cube(&spec, &full, &|_| {}).unwrap();
+    assert_eq!((r2.built, r2.reused, r2.models.len()), (7, 2, 9));
+    for m in &r.models {
+        let again = r2.models.iter().find(|x| x.stem == m.stem).unwrap();
+        assert_eq!(again.recipe_hash, m.recipe_hash);
+        assert_eq!(again.obj_bytes, m.obj_bytes);
+    }
+    assert_ne!(r2.contact_sheet_hash, partial_sheet);
+}
+
+#[test]
+fn only_refuses_coordinates_without_a_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let opts = BuildOptions {
+        shapes_dir: None,
+        out_dir: out.clone(),
+        force: false,
+        only: Some(vec![[2, 2, 2], [1, 5, 5], [9, 9, 8], [2, 2, 2]]),
+    };
+    let e = build_cube(&shipped(), &opts, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no model at 2-2-2, 9-9-8:") && e.contains("135 models"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written for a bad selection");
+    let empty = BuildOptions {
+        only: Some(Vec::new()),
+        ..opts
+    };
+    let e = build_cube(&shipped(), &empty, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("empty"), "{e}");
+}
+
+#[test]
 fn detail_setting_refines_and_displaces_the_bases() {
     let dir = tempfile::tempdir().unwrap();
     let shapes = dir.path().join("shapes");
@@ -267,6 +344,7 @@ fn detail_setting_refines_and_displaces_the_bases() {
         shapes_dir: Some(shapes),
         out_dir: dir.path().join("plain"),
         force: false,
+        only: None,
     };
     let plain = build_cube(&spec, &opts, &|_| {}).unwrap();
     spec.detail.enabled = true;
@@ -336,6 +414,7 @@ fn real_cube_builds_closed_and_positive() {
         shapes_dir: Some(dir),
         out_dir: out.path().to_path_buf(),
         force: false,
+        only: None,
     };
     let r = build_cube(&shipped(), &opts, &|_| {}).unwrap();
     assert_eq!(r.models.len(), 135);

@@ -1,15 +1,16 @@
 //! `study`: the shapecube study harness.
 //!
 //! Subcommands (one enum variant and one function each):
-//! - `study cube SPEC [--shapes DIR] --out DIR`: build the shape hyper-cube (base models,
-//!   morphed intermediates, `cube.json`, contact sheet). Without `--shapes` the built-in analog
-//!   shapes are used and labelled as such. Resumes: up-to-date models are kept.
+//! - `study cube SPEC [--shapes DIR] --out DIR [--only L-R-C,...]`: build the shape hyper-cube
+//!   (base models, morphed intermediates, `cube.json`, contact sheet), or only the models at the
+//!   given coordinates. Without `--shapes` the built-in analog shapes are used and labelled as
+//!   such. Resumes: up-to-date models are kept.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::OnceLock;
 
-use analysis::study::cube::{BuildOptions, CubeSpec, Progress, build_cube};
+use analysis::study::cube::{BuildOptions, CubeSpec, Progress, build_cube, parse_coords};
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -41,6 +42,10 @@ struct CubeArgs {
     /// Rebuild every model, even those found up to date.
     #[arg(long)]
     force: bool,
+    /// Build (and list in cube.json) only the models at these coordinates, e.g. `1-5-5,9-9-5`
+    /// (or `1,5,5`); a later full build reuses them.
+    #[arg(long, value_name = "L-R-C,...")]
+    only: Option<String>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -72,6 +77,12 @@ fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
 
 fn cube(args: CubeArgs) -> anyhow::Result<()> {
     set_threads(args.threads)?;
+    let only = args
+        .only
+        .as_deref()
+        .map(parse_coords)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("--only: {e}"))?;
     let spec = CubeSpec::load(&args.spec)?;
     if args.shapes.is_none() {
         eprintln!("no --shapes directory: using the built-in ANALOG shapes (not the real models)");
@@ -80,7 +91,9 @@ fn cube(args: CubeArgs) -> anyhow::Result<()> {
         shapes_dir: args.shapes.clone(),
         out_dir: args.out.clone(),
         force: args.force,
+        only,
     };
+    let selected = opts.only.is_some();
     let bar: OnceLock<ProgressBar> = OnceLock::new();
     let progress = |p: Progress| match p {
         Progress::Stage(s) => match bar.get() {
@@ -88,7 +101,11 @@ fn cube(args: CubeArgs) -> anyhow::Result<()> {
             None => eprintln!("{s}"),
         },
         Progress::Planned { total, to_build } => {
-            eprintln!("{total} models in the cube, {to_build} to build");
+            if selected {
+                eprintln!("{total} models selected, {to_build} to build");
+            } else {
+                eprintln!("{total} models in the cube, {to_build} to build");
+            }
             let b = ProgressBar::new(to_build as u64);
             b.set_style(
                 ProgressStyle::with_template("{bar:40} {pos}/{len} models  {elapsed}  {msg}")

@@ -4,20 +4,21 @@
 //!
 //! Resumable (see [`super::resume`]): a model whose OBJ and record exist and whose record's
 //! recipe hash matches the current spec and inputs is not rebuilt. Every file is written
-//! atomically.
+//! atomically. [`BuildOptions::only`] restricts a run to some models (for a quick look or a
+//! test); `cube.json` then lists only those, and a later full run reuses them.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use rayon::prelude::*;
 
-use super::layout::{ModelKind, ModelPlan};
+use super::layout::{ModelKind, ModelPlan, stem};
 use super::morph::{MorphStats, Target, morph};
 use super::normalise::{Normalisation, normalise};
 use super::records::{CubeReport, ModelRecord, Parents, Quality, RecordKind, summarise};
 use super::resume::{fnv64, previous_sheet_hash, recipe_hash, sheet_hash, up_to_date};
 use super::sheet::{Views, render_views, write_contact_sheet};
-use super::spec::{CubeSpec, plan};
+use super::spec::{Coord, CubeSpec, plan};
 use crate::error::{AnalysisError, Result};
 use renderer::RenderError;
 use renderer::geometry::analogs::{self, Analog};
@@ -26,15 +27,19 @@ use renderer::geometry::measures::{measure, one_sided_hausdorff, one_sided_hausd
 use renderer::geometry::{ClosestPoint, MeshReport, TriMesh, refine};
 use renderer::output::write_atomically;
 
-/// Where the inputs come from and where the outputs go.
+/// Where the inputs come from, where the outputs go, and which models to build.
 #[derive(Clone, Debug, Default)]
 pub struct BuildOptions {
     /// The shapes directory; `None` uses the built-in analogs.
     pub shapes_dir: Option<PathBuf>,
     /// The output directory.
     pub out_dir: PathBuf,
-    /// Rebuild every model even when an up-to-date one exists.
+    /// Rebuild every model (of the selection) even when an up-to-date one exists.
     pub force: bool,
+    /// Build only the models at these coordinates (bases or morphs; a morph's parent bases
+    /// are loaded but not written), and list only them in `cube.json`. `None`: the whole cube.
+    /// A coordinate with no model is an error.
+    pub only: Option<Vec<Coord>>,
 }
 
 /// Progress reports of [`build_cube`].
@@ -44,7 +49,7 @@ pub enum Progress<'a> {
     Stage(&'a str),
     /// The plan is known: `total` models, of which `to_build` must be (re)built.
     Planned {
-        /// Models in the cube.
+        /// Models this run covers: the whole cube, or the [`BuildOptions::only`] selection.
         total: usize,
         /// Models to build in this run.
         to_build: usize,
@@ -373,7 +378,43 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     Ok(())
 }
 
-/// Builds (or resumes building) the cube described by `spec`.
+/// The models of `all` that `only` selects (all of them for `None`), in plan order.
+fn select(spec: &CubeSpec, all: &[ModelPlan], only: Option<&[Coord]>) -> Result<Vec<ModelPlan>> {
+    let Some(only) = only else {
+        return Ok(all.to_vec());
+    };
+    if only.is_empty() {
+        return Err(AnalysisError::Invalid(format!(
+            "cube \"{}\": the selection of models to build is empty",
+            spec.name
+        )));
+    }
+    let mut unknown: Vec<String> = Vec::new();
+    for &c in only {
+        let s = stem(c);
+        if !all.iter().any(|m| m.coords == c) && !unknown.contains(&s) {
+            unknown.push(s);
+        }
+    }
+    if !unknown.is_empty() {
+        return Err(AnalysisError::Invalid(format!(
+            "cube \"{}\" has no model at {}: it has {} models ({} bases and the intermediates \
+             on its lines)",
+            spec.name,
+            unknown.join(", "),
+            all.len(),
+            spec.bases.len()
+        )));
+    }
+    Ok(all
+        .iter()
+        .filter(|m| only.contains(&m.coords))
+        .copied()
+        .collect())
+}
+
+/// Builds (or resumes building) the cube described by `spec`, or the models of it that
+/// [`BuildOptions::only`] selects.
 pub fn build_cube(
     spec: &CubeSpec,
     opts: &BuildOptions,
@@ -381,11 +422,12 @@ pub fn build_cube(
 ) -> Result<CubeReport> {
     let t0 = Instant::now();
     let out = opts.out_dir.as_path();
-    let models = plan(spec).map_err(|message| AnalysisError::Spec {
+    let all = plan(spec).map_err(|message| AnalysisError::Spec {
         path: PathBuf::from(&spec.name),
         key: "lines".into(),
         message,
     })?;
+    let models = select(spec, &all, opts.only.as_deref())?;
     std::fs::create_dir_all(out).map_err(|e| RenderError::io(out, e))?;
     let analog = opts.shapes_dir.is_none();
     progress(Progress::Stage("checking base models"));

@@ -164,9 +164,88 @@ pub fn standard_lines() -> Vec<LineSpec> {
     lines
 }
 
+/// Parses a list of coordinates as given on a command line: items separated by commas, each
+/// either `l-r-c` (`1-5-5`) or three comma-separated numbers (`1,5,5`); the forms may be mixed
+/// (`1-5-5,9,9,5`). Each number must be within 1..=9. Spaces around items are ignored.
+pub fn parse_coords(text: &str) -> Result<Vec<Coord>, String> {
+    let number = |t: &str| -> Result<u8, String> {
+        match t.trim().parse::<u8>() {
+            Ok(n) if (1..=9).contains(&n) => Ok(n),
+            _ => Err(format!(
+                "`{}` in `{text}` is not a coordinate number (1..=9)",
+                t.trim()
+            )),
+        }
+    };
+    let incomplete = |p: &[u8]| {
+        format!(
+            "`{}` in `{text}` is not a coordinate: give l-r-c or l,r,c",
+            p.iter().map(u8::to_string).collect::<Vec<_>>().join(",")
+        )
+    };
+    let mut out = Vec::new();
+    let mut pending: Vec<u8> = Vec::new();
+    for item in text.split(',') {
+        let item = item.trim();
+        if item.is_empty() {
+            return Err(format!("empty item in coordinate list `{text}`"));
+        }
+        if item.contains('-') {
+            if !pending.is_empty() {
+                return Err(incomplete(&pending));
+            }
+            let parts: Vec<&str> = item.split('-').collect();
+            if parts.len() != 3 {
+                return Err(format!(
+                    "`{item}` in `{text}` is not a coordinate: give l-r-c or l,r,c"
+                ));
+            }
+            out.push([number(parts[0])?, number(parts[1])?, number(parts[2])?]);
+        } else {
+            pending.push(number(item)?);
+            if pending.len() == 3 {
+                out.push([pending[0], pending[1], pending[2]]);
+                pending.clear();
+            }
+        }
+    }
+    if !pending.is_empty() {
+        return Err(incomplete(&pending));
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn coordinate_lists_parse_in_both_forms() {
+        assert_eq!(parse_coords("1-5-5").unwrap(), vec![[1, 5, 5]]);
+        assert_eq!(parse_coords("1,5,5").unwrap(), vec![[1, 5, 5]]);
+        assert_eq!(
+            parse_coords(" 1-5-5, 9,9,5 ,2-6-4").unwrap(),
+            vec![[1, 5, 5], [9, 9, 5], [2, 6, 4]]
+        );
+    }
+
+    #[test]
+    fn bad_coordinate_lists_are_refused_clearly() {
+        for (text, says) in [
+            ("", "empty item"),
+            ("1-5-5,", "empty item"),
+            ("1-5", "not a coordinate"),
+            ("1-5-5-5", "not a coordinate"),
+            ("1,5", "`1,5` in `1,5` is not a coordinate"),
+            ("1,5,1-1-1", "`1,5` in"),
+            ("0-5-5", "`0`"),
+            ("1-x-5", "`x`"),
+            ("1-5-10", "`10`"),
+        ] {
+            let e = parse_coords(text).unwrap_err();
+            assert!(e.contains(says), "{text:?}: {e}");
+        }
+    }
 
     #[test]
     fn expand_checks_the_layout() {

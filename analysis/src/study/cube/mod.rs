@@ -24,7 +24,7 @@ pub mod sheet;
 pub mod spec;
 
 pub use build::{BuildOptions, Progress, build_cube};
-pub use layout::{Coord, LineSpec, ModelKind, ModelPlan, standard_lines};
+pub use layout::{Coord, LineSpec, ModelKind, ModelPlan, parse_coords, standard_lines};
 pub use morph::{MorphOptions, Projection, Target, morph};
 pub use normalise::normalise;
 pub use records::{CubeReport, ModelRecord, Parents, Quality, RecordKind, Summary, summarise};
