@@ -1,39 +1,45 @@
 //! The shape cube end to end: the shipped spec's layout, error messages for bad base files, a
-//! small analog cube with resuming, and (when `SHAPECUBE_SHAPES_DIR` is set) the real models.
+//! small analog cube with resuming, and the real models the project carries (`scenes/shapes/`,
+//! or `SHAPECUBE_SHAPES_DIR`).
 
 use std::path::{Path, PathBuf};
 
 use analysis::study::cube::layout::ModelKind;
 use analysis::study::cube::morph::{MorphOptions, Target, morph};
-use analysis::study::cube::spec::LineSpec;
-use analysis::study::cube::{BuildOptions, CubeSpec, build_cube, normalise, plan, standard_lines};
+use analysis::study::cube::{
+    BuildOptions, CubeReport, CubeSpec, LineSpec, RecordKind, build_cube, normalise, plan,
+    standard_lines,
+};
+use analysis::study::StudySpec;
 use renderer::geometry::TriMesh;
 use renderer::geometry::refine;
 
 fn spec_path() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/cube.toml")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/studies/paper.toml")
 }
 
 fn shipped() -> CubeSpec {
-    CubeSpec::load(&spec_path()).expect("scenes/cube.toml parses")
+    StudySpec::load(&spec_path())
+        .expect("scenes/studies/paper.toml parses")
+        .cube
 }
 
+/// The real shape models: the project's own copy, or `SHAPECUBE_SHAPES_DIR` if set.
 fn shapes_dir() -> Option<PathBuf> {
-    match std::env::var_os("SHAPECUBE_SHAPES_DIR") {
+    let dir = match std::env::var_os("SHAPECUBE_SHAPES_DIR") {
         Some(d) => {
             let d = PathBuf::from(d);
-            // Relative paths are taken from the workspace root (CI sets `../shared/shapes`).
-            Some(if d.is_absolute() {
+            // Relative paths are taken from the workspace root.
+            if d.is_absolute() {
                 d
             } else {
                 Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(d)
-            })
+            }
         }
-        None => {
-            println!("skipped: SHAPECUBE_SHAPES_DIR not set");
-            None
-        }
-    }
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/shapes"),
+    };
+    assert!(dir.join("eros.obj").is_file(), "no shape models in {}", dir.display());
+    Some(dir)
 }
 
 #[test]
@@ -123,12 +129,12 @@ fn layout_gives_the_study_coordinates() {
 fn bad_specs_are_rejected_with_the_key() {
     let text = std::fs::read_to_string(spec_path()).unwrap();
     let typo = text.replace("stretch_limit", "strech_limit");
-    let e = CubeSpec::parse(&typo, Path::new("typo.toml"))
+    let e = StudySpec::parse(&typo, Path::new("typo.toml"))
         .unwrap_err()
         .to_string();
     assert!(e.contains("typo.toml") && e.contains("strech_limit"), "{e}");
     let off = text.replace("to = [9, 9, 9] },  # Astraea → Mithra", "to = [9, 9, 8] },");
-    let e = CubeSpec::parse(&off, Path::new("off.toml"))
+    let e = StudySpec::parse(&off, Path::new("off.toml"))
         .unwrap_err()
         .to_string();
     assert!(
@@ -136,10 +142,10 @@ fn bad_specs_are_rejected_with_the_key() {
         "{e}"
     );
     let w = text.replace("weights = [0.75, 0.5, 0.25]", "weights = [0.75, 0.6, 0.25]");
-    let e = CubeSpec::parse(&w, Path::new("w.toml"))
+    let e = StudySpec::parse(&w, Path::new("w.toml"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("falls between coordinates"), "{e}");
+    assert!(e.contains("falls between coordinates") && e.contains("cube.lines"), "{e}");
 }
 
 /// A cube of three bases and one line, on a few small meshes.
@@ -187,6 +193,7 @@ fn missing_or_bad_base_files_are_named_in_the_error() {
         shapes_dir: Some(shapes.clone()),
         out_dir: dir.path().join("out"),
         force: false,
+        only: None,
     };
     let e = build_cube(
         &tiny_spec(["a.obj", "missing.obj", "a.obj"]),
@@ -218,6 +225,7 @@ fn analog_cube_builds_resumes_and_records_quality() {
         shapes_dir: None,
         out_dir: dir.path().to_path_buf(),
         force: false,
+        only: None,
     };
     let r = build_cube(&spec, &opts, &|_| {}).unwrap();
     assert_eq!((r.built, r.reused, r.models.len()), (9, 0, 9));
@@ -254,6 +262,79 @@ fn analog_cube_builds_resumes_and_records_quality() {
 }
 
 #[test]
+fn only_builds_the_selection_and_a_full_build_reuses_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = tiny_spec(["x.obj", "y.obj", "z.obj"]);
+    // A morph of 1-1-1 and 1-1-9 (neither selected) and the base 1-5-5.
+    let opts = BuildOptions {
+        shapes_dir: None,
+        out_dir: dir.path().to_path_buf(),
+        force: false,
+        only: Some(vec![[1, 5, 5], [1, 1, 3], [1, 5, 5]]),
+    };
+    let r = build_cube(&spec, &opts, &|_| {}).unwrap();
+    assert_eq!((r.built, r.reused, r.models.len()), (2, 0, 2));
+    let stems: Vec<&str> = r.models.iter().map(|m| m.stem.as_str()).collect();
+    assert_eq!(stems, ["1-5-5", "1-1-3"]);
+    assert_eq!(r.models[0].kind, RecordKind::Base);
+    assert_eq!(r.models[1].kind, RecordKind::Morph);
+    assert_eq!(
+        (r.summary.models, r.summary.bases, r.summary.morphs),
+        (2, 1, 1)
+    );
+    // The parents were loaded for the morph, not written.
+    for stem in ["1-1-1", "1-1-9", "1-1-5"] {
+        assert!(!dir.path().join(format!("{stem}.obj")).exists(), "{stem}");
+    }
+    let text = std::fs::read_to_string(dir.path().join("cube.json")).unwrap();
+    assert!(
+        text.contains(r#""kind": "base""#) && text.contains(r#""kind": "morph""#),
+        "{text}"
+    );
+    let listed: CubeReport = serde_json::from_str(&text).unwrap();
+    assert_eq!(listed.models.len(), 2);
+    let partial_sheet = listed.contact_sheet_hash.clone();
+    // The full build keeps the two and builds the other seven.
+    let full = BuildOptions { only: None, ..opts };
+    let r2 = build_cube(&spec, &full, &|_| {}).unwrap();
+    assert_eq!((r2.built, r2.reused, r2.models.len()), (7, 2, 9));
+    for m in &r.models {
+        let again = r2.models.iter().find(|x| x.stem == m.stem).unwrap();
+        assert_eq!(again.recipe_hash, m.recipe_hash);
+        assert_eq!(again.obj_bytes, m.obj_bytes);
+    }
+    assert_ne!(r2.contact_sheet_hash, partial_sheet);
+}
+
+#[test]
+fn only_refuses_coordinates_without_a_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let opts = BuildOptions {
+        shapes_dir: None,
+        out_dir: out.clone(),
+        force: false,
+        only: Some(vec![[2, 2, 2], [1, 5, 5], [9, 9, 8], [2, 2, 2]]),
+    };
+    let e = build_cube(&shipped(), &opts, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no model at 2-2-2, 9-9-8:") && e.contains("135 models"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written for a bad selection");
+    let empty = BuildOptions {
+        only: Some(Vec::new()),
+        ..opts
+    };
+    let e = build_cube(&shipped(), &empty, &|_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("empty"), "{e}");
+}
+
+#[test]
 fn detail_setting_refines_and_displaces_the_bases() {
     let dir = tempfile::tempdir().unwrap();
     let shapes = dir.path().join("shapes");
@@ -267,6 +348,7 @@ fn detail_setting_refines_and_displaces_the_bases() {
         shapes_dir: Some(shapes),
         out_dir: dir.path().join("plain"),
         force: false,
+        only: None,
     };
     let plain = build_cube(&spec, &opts, &|_| {}).unwrap();
     spec.detail.enabled = true;
@@ -336,6 +418,7 @@ fn real_cube_builds_closed_and_positive() {
         shapes_dir: Some(dir),
         out_dir: out.path().to_path_buf(),
         force: false,
+        only: None,
     };
     let r = build_cube(&shipped(), &opts, &|_| {}).unwrap();
     assert_eq!(r.models.len(), 135);

@@ -4,15 +4,16 @@
 //! - `study run SPEC --out DIR [--quick] [--only l-r-c,...] [--views x,y,z]`: the whole study
 //!   of a study spec (e.g. `scenes/studies/paper.toml`): cube, renders, methods, tables, error
 //!   and final cubes, plots, report. Resumes: current renders and estimates are kept.
-//! - `study cube SPEC [--shapes DIR] --out DIR`: build the shape hyper-cube (base models,
-//!   morphed intermediates, `cube.json`, contact sheet). Without `--shapes` the built-in analog
-//!   shapes are used and labelled as such. Resumes: up-to-date models are kept.
+//! - `study cube SPEC [--shapes DIR] --out DIR [--only L-R-C,...]`: build the shape hyper-cube
+//!   (base models, morphed intermediates, `cube.json`, contact sheet), or only the models at the
+//!   given coordinates. Without `--shapes` the built-in analog shapes are used and labelled as
+//!   such. Resumes: up-to-date models are kept.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::OnceLock;
 
-use analysis::study::cube::{BuildOptions, CubeSpec, Progress, build_cube};
+use analysis::study::cube::{BuildOptions, Progress, build_cube, parse_coords};
 use analysis::study::{RunOptions, RunProgress, StudySpec, View, run_study};
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
@@ -29,7 +30,7 @@ struct Cli {
 enum Command {
     /// Run a whole study (cube, renders, methods, tables, plots, report) from a study spec.
     Run(RunArgs),
-    /// Build the shape hyper-cube described by a cube spec (e.g. scenes/cube.toml).
+    /// Build the shape hyper-cube of a study spec (its `[cube]`, e.g. scenes/studies/paper.toml).
     Cube(CubeArgs),
 }
 
@@ -56,9 +57,10 @@ struct RunArgs {
 
 #[derive(Args)]
 struct CubeArgs {
-    /// The cube spec (TOML).
+    /// The study spec (TOML) whose `[cube]` is built, e.g. scenes/studies/paper.toml.
     spec: PathBuf,
-    /// Directory of the base shape models (OBJ); without it, built-in analog shapes are used.
+    /// Directory of the base shape models (OBJ), instead of the spec's `study.shapes`; with
+    /// neither, the built-in analog shapes are used.
     #[arg(long)]
     shapes: Option<PathBuf>,
     /// Output directory (one `l-r-c.obj` + `l-r-c.json` per model, `cube.json`,
@@ -68,6 +70,10 @@ struct CubeArgs {
     /// Rebuild every model, even those found up to date.
     #[arg(long)]
     force: bool,
+    /// Build (and list in cube.json) only the models at these coordinates, e.g. `1-5-5,9-9-5`
+    /// (or `1,5,5`); a later full build reuses them.
+    #[arg(long, value_name = "L-R-C,...")]
+    only: Option<String>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -98,34 +104,15 @@ fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Parses `1-5-5,9-5-5` (also `1,5,5;9,5,5`) into cube coordinates.
-fn parse_coords(text: &str) -> anyhow::Result<Vec<[u8; 3]>> {
-    let groups: Vec<&str> = if text.contains(';') {
-        text.split(';').collect()
-    } else {
-        text.split(',').collect()
-    };
-    groups
-        .iter()
-        .map(|g| {
-            let parts: Vec<&str> = g.trim().split(['-', ',']).collect();
-            let nums: Vec<u8> = parts
-                .iter()
-                .map(|p| p.trim().parse::<u8>())
-                .collect::<Result<_, _>>()
-                .map_err(|_| anyhow::anyhow!("--only: {g:?} is not l-r-c (e.g. 1-5-5)"))?;
-            match nums[..] {
-                [l, r, c] if [l, r, c].iter().all(|x| (1..=9).contains(x)) => Ok([l, r, c]),
-                _ => anyhow::bail!("--only: {g:?} is not l-r-c with each of l, r, c in 1..=9"),
-            }
-        })
-        .collect()
-}
-
 fn run(args: RunArgs) -> anyhow::Result<()> {
     set_threads(args.threads)?;
     let spec = StudySpec::load(&args.spec)?;
-    let only = args.only.as_deref().map(parse_coords).transpose()?;
+    let only = args
+        .only
+        .as_deref()
+        .map(parse_coords)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("--only: {e}"))?;
     let views = args
         .views
         .as_deref()
@@ -208,15 +195,25 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
 
 fn cube(args: CubeArgs) -> anyhow::Result<()> {
     set_threads(args.threads)?;
-    let spec = CubeSpec::load(&args.spec)?;
-    if args.shapes.is_none() {
-        eprintln!("no --shapes directory: using the built-in ANALOG shapes (not the real models)");
+    let only = args
+        .only
+        .as_deref()
+        .map(parse_coords)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("--only: {e}"))?;
+    let study = StudySpec::load(&args.spec)?;
+    let shapes = args.shapes.clone().or_else(|| study.shapes_dir(&args.spec));
+    let spec = study.cube;
+    if shapes.is_none() {
+        eprintln!("no shapes directory: using the built-in ANALOG shapes (not the real models)");
     }
     let opts = BuildOptions {
-        shapes_dir: args.shapes.clone(),
+        shapes_dir: shapes,
         out_dir: args.out.clone(),
         force: args.force,
+        only,
     };
+    let selected = opts.only.is_some();
     let bar: OnceLock<ProgressBar> = OnceLock::new();
     let progress = |p: Progress| match p {
         Progress::Stage(s) => match bar.get() {
@@ -224,7 +221,11 @@ fn cube(args: CubeArgs) -> anyhow::Result<()> {
             None => eprintln!("{s}"),
         },
         Progress::Planned { total, to_build } => {
-            eprintln!("{total} models in the cube, {to_build} to build");
+            if selected {
+                eprintln!("{total} models selected, {to_build} to build");
+            } else {
+                eprintln!("{total} models in the cube, {to_build} to build");
+            }
             let b = ProgressBar::new(to_build as u64);
             b.set_style(
                 ProgressStyle::with_template("{bar:40} {pos}/{len} models  {elapsed}  {msg}")

@@ -155,6 +155,7 @@ pub fn run_study(
         shapes_dir: spec.shapes_dir(spec_path),
         out_dir: cube_dir.clone(),
         force: false,
+        only: opts.only.clone(),
     };
     let cube = build_cube(&spec.cube, &build, &|p| {
         if let Progress::Stage(s) = p {
