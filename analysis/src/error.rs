@@ -1,11 +1,13 @@
-//! The crate's one error type: input/output failures and the reasons a method gives no estimate.
+//! The crate's error types: [`AnalysisError`] for input/output failures and bad input, and
+//! [`Refusal`], the documented reasons a centroiding method gives no estimate.
 
 use std::path::PathBuf;
 
-/// Every failure of the analysis crate.
-///
-/// The variants from [`AnalysisError::Blank`] on are the documented reasons a centroiding
-/// method declines to estimate; a method returns one of them instead of a number.
+use serde::{Deserialize, Serialize};
+
+/// A failure of the analysis crate other than a method's refusal: reading, decoding, an
+/// unsupported format, a bad sidecar or malformed input. A method's refusal can be carried as
+/// [`AnalysisError::Refused`] where both meet (the binaries).
 #[derive(Debug, thiserror::Error)]
 pub enum AnalysisError {
     /// Reading or writing a file failed.
@@ -27,27 +29,9 @@ pub enum AnalysisError {
     /// An argument or an image is malformed (size mismatch, NaN pixels, bad option).
     #[error("invalid input: {0}")]
     Invalid(String),
-
-    /// No pixel rises above the background: there is nothing to centroid.
-    #[error("blank image: no pixel above the background")]
-    Blank,
-    /// Every pixel has the same non-zero value (e.g. fully saturated): there is no body to find.
-    #[error("saturated image: no contrast between body and background")]
-    Saturated,
-    /// The body touches the image border, so its outline (and centre) is not fully in view.
-    #[error("the body touches the image border")]
-    TouchesBorder,
-    /// The method needs the lighting (phase angle, Sun azimuth) and none was given.
-    #[error(
-        "the lighting (phase and Sun azimuth) is unknown: give a sidecar or --phase-deg/--azimuth-deg"
-    )]
-    MissingLighting,
-    /// The limb-based method found too few lit-limb points to fit an outline.
-    #[error("no usable limb: {0}")]
-    NoLimb(String),
-    /// A fit or search did not converge to a valid answer.
-    #[error("fit failed: {0}")]
-    FitFailed(String),
+    /// A method declined to estimate.
+    #[error(transparent)]
+    Refused(#[from] Refusal),
 }
 
 impl AnalysisError {
@@ -58,7 +42,7 @@ impl AnalysisError {
         }
     }
 
-    /// A short stable code for the error (`blank`, `saturated`, `border`, ...), for tables.
+    /// A short stable code for the error (`io`, `decode`, ..., or the refusal's code), for tables.
     pub fn code(&self) -> &'static str {
         match self {
             Self::Io { .. } => "io",
@@ -66,15 +50,144 @@ impl AnalysisError {
             Self::Unsupported { .. } => "unsupported",
             Self::Sidecar { .. } => "sidecar",
             Self::Invalid(_) => "invalid",
+            Self::Refused(r) => r.code(),
+        }
+    }
+}
+
+/// Why a centroiding method gives no estimate for an image: the error type of
+/// [`crate::Method::estimate`].
+///
+/// `Copy`, so a study can count and tabulate refusals cheaply; each variant has a stable
+/// snake_case [`code`](Refusal::code) (also its serde form) and a fixed message (`Display`).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Serialize,
+    Deserialize,
+    thiserror::Error,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum Refusal {
+    /// No pixel rises above the background: there is nothing to centroid.
+    #[error("blank image: no pixel above the background")]
+    Blank,
+    /// Every pixel has the same non-zero value, or the background sits at the brightest level
+    /// (a saturated frame): there is no body to find.
+    #[error("saturated image: no contrast between body and background")]
+    Saturated,
+    /// The body touches the image border, so its outline (and centre) is not fully in view.
+    #[serde(rename = "border")]
+    #[error("the body touches the image border")]
+    TouchesBorder,
+    /// The image is empty or holds a NaN or infinite pixel.
+    #[error("invalid image: empty, or a pixel is NaN or infinite")]
+    InvalidImage,
+    /// The method needs the lighting (phase angle, Sun azimuth) and none was given.
+    #[serde(rename = "no_lighting")]
+    #[error(
+        "the lighting (phase and Sun azimuth) is unknown: give a sidecar or --phase-deg/--azimuth-deg"
+    )]
+    MissingLighting,
+    /// The phase is so high that almost none of a sphere's disc is lit (lit fraction below 0.1 %).
+    #[error("almost none of the disc is lit at this phase (lit fraction below 0.1 %)")]
+    Unlit,
+    /// The body is too small for the method (CLS: a sphere radius below 2 px).
+    #[error("the body is too small for the method (radius below 2 px)")]
+    TooSmall,
+    /// The limb-based method found too few usable limb points to fit an outline.
+    #[error("no usable limb: fewer than 12 limb points")]
+    NoLimb,
+    /// The limb points do not determine an ellipse (too few, coincident, collinear, or their
+    /// best conic is not an ellipse).
+    #[error("fit failed: the limb points do not determine an ellipse")]
+    NotAnEllipse,
+    /// The fitted outline is implausible (larger than 4 image sizes, or not finite).
+    #[error("fit failed: the fitted ellipse is implausibly large or not finite")]
+    ImplausibleFit,
+    /// No template correlates positively with the image (CLS).
+    #[error("fit failed: no template correlates with the image")]
+    NoCorrelation,
+    /// A search or fit ended on a non-finite answer.
+    #[error("fit failed: the search ended on a non-finite answer")]
+    FitFailed,
+}
+
+impl Refusal {
+    /// Every refusal, in declaration order (for tables and tests).
+    pub const ALL: [Refusal; 12] = [
+        Self::Blank,
+        Self::Saturated,
+        Self::TouchesBorder,
+        Self::InvalidImage,
+        Self::MissingLighting,
+        Self::Unlit,
+        Self::TooSmall,
+        Self::NoLimb,
+        Self::NotAnEllipse,
+        Self::ImplausibleFit,
+        Self::NoCorrelation,
+        Self::FitFailed,
+    ];
+
+    /// A short stable snake_case code (`blank`, `saturated`, `border`, ...), for tables; the
+    /// same string as the serde form.
+    pub fn code(self) -> &'static str {
+        match self {
             Self::Blank => "blank",
             Self::Saturated => "saturated",
             Self::TouchesBorder => "border",
+            Self::InvalidImage => "invalid_image",
             Self::MissingLighting => "no_lighting",
-            Self::NoLimb(_) => "no_limb",
-            Self::FitFailed(_) => "fit_failed",
+            Self::Unlit => "unlit",
+            Self::TooSmall => "too_small",
+            Self::NoLimb => "no_limb",
+            Self::NotAnEllipse => "not_an_ellipse",
+            Self::ImplausibleFit => "implausible_fit",
+            Self::NoCorrelation => "no_correlation",
+            Self::FitFailed => "fit_failed",
         }
+    }
+
+    /// The refusal with code `code`, if any.
+    pub fn from_code(code: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|r| r.code() == code)
     }
 }
 
 /// Result type of the analysis crate.
 pub type Result<T, E = AnalysisError> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_are_unique_snake_case_and_match_serde() {
+        let mut seen = std::collections::HashSet::new();
+        for r in Refusal::ALL {
+            let code = r.code();
+            assert!(seen.insert(code), "duplicate code {code}");
+            assert!(
+                code.chars().all(|c| c.is_ascii_lowercase() || c == '_'),
+                "{code}"
+            );
+            assert_eq!(serde_json::to_string(&r).unwrap(), format!("\"{code}\""));
+            assert_eq!(
+                serde_json::from_str::<Refusal>(&format!("\"{code}\"")).unwrap(),
+                r
+            );
+            assert_eq!(Refusal::from_code(code), Some(r));
+            assert!(!r.to_string().is_empty());
+            let e = AnalysisError::from(r);
+            assert_eq!((e.code(), e.to_string()), (code, r.to_string()));
+        }
+        assert_eq!(Refusal::from_code("nope"), None);
+    }
+}

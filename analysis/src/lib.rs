@@ -19,7 +19,7 @@ pub mod sidecar;
 pub mod sphere;
 pub mod synthetic;
 
-pub use error::{AnalysisError, Result};
+pub use error::{AnalysisError, Refusal, Result};
 pub use image_io::{Image, read_image};
 pub use lighting::Lighting;
 pub use methods::{Context, Estimate, Method};

@@ -121,6 +121,8 @@ mod tests {
             range: None,
             cee_px: None,
             error: None,
+            error_code: None,
+            background: None,
             seconds: 0.0,
         };
         let out = render_overlay(&img, &[r], Some([40.5, 10.5]));

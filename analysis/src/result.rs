@@ -2,11 +2,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{AnalysisError, Refusal};
 use crate::methods::{Context, Estimate};
 
 /// `image`, `method`, the estimate (`u`, `v`, `radius_px`, `range`), `cee_px` against the
-/// sidecar's `com_px`, or `error` and no numbers; plus the method's run time.
+/// sidecar's `com_px`, or `error` (the message) with `error_code` (the refusal's stable code,
+/// or the input error's: `io`, `decode`, ...) and no numbers; plus the background level CoB and
+/// IWC subtracted and the method's run time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MethodResult {
     pub image: String,
@@ -17,6 +19,10 @@ pub struct MethodResult {
     pub range: Option<f64>,
     pub cee_px: Option<f64>,
     pub error: Option<String>,
+    /// The stable code of `error` ([`Refusal::code`], [`AnalysisError::code`]; not in §6).
+    pub error_code: Option<String>,
+    /// The background level subtracted before weighting (CoB, IWC; not in §6).
+    pub background: Option<f64>,
     /// Wall time of the method on this image (not in §6; 0 when it did not run).
     pub seconds: f64,
 }
@@ -26,30 +32,12 @@ impl MethodResult {
     pub fn new(
         image: &str,
         method: &str,
-        outcome: &Result<Estimate>,
+        outcome: &Result<Estimate, Refusal>,
         ctx: &Context,
         com_px: Option<[f64; 2]>,
         seconds: f64,
     ) -> Self {
-        let mut r = Self::failed(image, method, "");
-        r.error = None;
-        r.seconds = seconds;
-        match outcome {
-            Ok(e) => {
-                r.u = Some(e.u);
-                r.v = Some(e.v);
-                r.radius_px = e.radius_px;
-                r.range = e.range(ctx);
-                r.cee_px = com_px.map(|c| e.cee(c));
-            }
-            Err(err) => r.error = Some(err.to_string()),
-        }
-        r
-    }
-
-    /// The record of a method that could not run on the image (unreadable image or sidecar).
-    pub fn failed(image: &str, method: &str, message: &str) -> Self {
-        Self {
+        let mut r = Self {
             image: image.to_owned(),
             method: method.to_owned(),
             u: None,
@@ -57,13 +45,46 @@ impl MethodResult {
             radius_px: None,
             range: None,
             cee_px: None,
-            error: Some(message.to_owned()),
-            seconds: 0.0,
+            error: None,
+            error_code: None,
+            background: None,
+            seconds,
+        };
+        match outcome {
+            Ok(e) => {
+                r.u = Some(e.u);
+                r.v = Some(e.v);
+                r.radius_px = e.radius_px;
+                r.range = e.range(ctx);
+                r.cee_px = com_px.map(|c| e.cee(c));
+                r.background = e.background;
+            }
+            Err(refusal) => {
+                r.error = Some(refusal.to_string());
+                r.error_code = Some(refusal.code().to_owned());
+            }
         }
+        r
+    }
+
+    /// The record of a method that could not run on the image (unreadable image or sidecar).
+    pub fn failed(image: &str, method: &str, error: &AnalysisError) -> Self {
+        let mut r = Self::new(
+            image,
+            method,
+            &Err(Refusal::Blank),
+            &Context::default(),
+            None,
+            0.0,
+        );
+        r.error = Some(error.to_string());
+        r.error_code = Some(error.code().to_owned());
+        r
     }
 
     /// The CSV header matching [`MethodResult::csv_row`].
-    pub const CSV_HEADER: &'static str = "image,method,u,v,radius_px,range,cee_px,error,seconds";
+    pub const CSV_HEADER: &'static str =
+        "image,method,u,v,radius_px,range,cee_px,error_code,error,background,seconds";
 
     /// One CSV row (empty cells for nulls, text fields quoted when needed).
     pub fn csv_row(&self) -> String {
@@ -76,7 +97,9 @@ impl MethodResult {
             num(self.radius_px),
             num(self.range),
             num(self.cee_px),
+            csv_text(self.error_code.as_deref().unwrap_or("")),
             csv_text(self.error.as_deref().unwrap_or("")),
+            num(self.background),
             format!("{:.6}", self.seconds),
         ]
         .join(",")
@@ -94,7 +117,6 @@ fn csv_text(s: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error::AnalysisError;
 
     #[test]
     fn records_and_csv() {
@@ -103,15 +125,35 @@ mod tests {
             u: 3.0,
             v: 4.0,
             radius_px: None,
+            background: Some(2.5),
         });
         let r = MethodResult::new("a.png", "cob", &ok, &ctx, Some([0.0, 0.0]), 0.5);
         assert_eq!(r.cee_px, Some(5.0));
-        assert_eq!(r.csv_row(), "a.png,cob,3,4,,,5,,0.500000");
-        let err = Err(AnalysisError::Blank);
+        assert_eq!(r.csv_row(), "a.png,cob,3,4,,,5,,,2.5,0.500000");
+        assert_eq!(
+            MethodResult::CSV_HEADER.split(',').count(),
+            r.csv_row().split(',').count()
+        );
+        let err = Err(Refusal::Blank);
         let r = MethodResult::new("b,c.png", "ef", &err, &ctx, Some([0.0, 0.0]), 0.0);
-        assert!(r.u.is_none() && r.cee_px.is_none() && r.error.is_some());
-        assert!(r.csv_row().starts_with("\"b,c.png\",ef,,,,,,blank image"));
+        assert!(r.u.is_none() && r.cee_px.is_none());
+        assert_eq!(r.error_code.as_deref(), Some("blank"));
+        assert_eq!(
+            r.error.as_deref(),
+            Some(Refusal::Blank.to_string().as_str())
+        );
+        assert!(
+            r.csv_row()
+                .starts_with("\"b,c.png\",ef,,,,,,blank,blank image")
+        );
         let json = serde_json::to_value(&r).unwrap();
         assert!(json["u"].is_null() && json["radius_px"].is_null());
+        assert_eq!(json["error_code"], "blank");
+        let back: MethodResult = serde_json::from_value(json).unwrap();
+        assert_eq!(back, r);
+        let io = AnalysisError::Invalid("bad".into());
+        let r = MethodResult::failed("d.png", "cls", &io);
+        assert_eq!(r.error_code.as_deref(), Some("invalid"));
+        assert_eq!(r.error.as_deref(), Some("invalid input: bad"));
     }
 }

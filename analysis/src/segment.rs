@@ -2,7 +2,7 @@
 //! saturated, touching the border), the body's bounding box, Otsu's threshold, and connected
 //! components.
 
-use crate::error::{AnalysisError, Result};
+use crate::error::Refusal;
 use crate::image_io::Image;
 
 /// Robust grey-level statistics of an image.
@@ -123,23 +123,24 @@ pub struct Detection {
 
 /// Finds the body, or says why there is none to measure.
 ///
-/// * [`AnalysisError::Saturated`]: every pixel has one non-zero value, or the frame's rim (the
+/// * [`Refusal::InvalidImage`]: the image is empty or holds a NaN or infinite pixel;
+/// * [`Refusal::Saturated`]: every pixel has one non-zero value, or the frame's rim (the
 ///   background) sits at the brightest level;
-/// * [`AnalysisError::Blank`]: nothing rises above the background (all black, or noise alone);
-/// * [`AnalysisError::TouchesBorder`]: a body pixel lies on the image's outermost rows or columns.
-pub fn detect(image: &Image) -> Result<Detection> {
-    image.check_finite()?;
+/// * [`Refusal::Blank`]: nothing rises above the background (all black, or noise alone);
+/// * [`Refusal::TouchesBorder`]: a body pixel lies on the image's outermost rows or columns.
+pub fn detect(image: &Image) -> Result<Detection, Refusal> {
+    image.check_finite().map_err(|_| Refusal::InvalidImage)?;
     let stats = stats(image);
     // The background in the histogram's top bin: the frame is (mostly) saturated.
     let top_bin = (stats.max - stats.min) / HIST_BINS as f32;
     if stats.max > 0.0
         && (stats.max == stats.min || stats.background >= stats.max - 1.001 * top_bin)
     {
-        return Err(AnalysisError::Saturated);
+        return Err(Refusal::Saturated);
     }
     let contrast = stats.max - stats.background;
     if contrast <= 0.0 {
-        return Err(AnalysisError::Blank);
+        return Err(Refusal::Blank);
     }
     let floor = 1e-3 * contrast;
     let detect_threshold = stats.background + (5.0 * stats.noise_sigma).max(floor);
@@ -148,11 +149,10 @@ pub fn detect(image: &Image) -> Result<Detection> {
     let mask: Vec<bool> = image.data.iter().map(|&x| x > detect_threshold).collect();
     let comps = components(&mask, image.width, image.height);
     let largest = comps.iter().map(|c| c.area).max().unwrap_or(0);
-    let min_area = if stats.noise_sigma > 0.0 { 3 } else { 1 };
-    let keep_area = min_area.max(largest / 100);
+    let keep_area = keep_area(&stats, largest);
     let kept: Vec<&Component> = comps.iter().filter(|c| c.area >= keep_area).collect();
     if kept.is_empty() {
-        return Err(AnalysisError::Blank);
+        return Err(Refusal::Blank);
     }
     let bbox = kept
         .iter()
@@ -167,7 +167,7 @@ pub fn detect(image: &Image) -> Result<Detection> {
     if kept.iter().any(|c| {
         c.bbox.x0 == 0 || c.bbox.y0 == 0 || c.bbox.x1 == image.width || c.bbox.y1 == image.height
     }) {
-        return Err(AnalysisError::TouchesBorder);
+        return Err(Refusal::TouchesBorder);
     }
     Ok(Detection {
         stats,
@@ -176,6 +176,57 @@ pub fn detect(image: &Image) -> Result<Detection> {
         bbox,
         lit_pixels: kept.iter().map(|c| c.area).sum(),
     })
+}
+
+/// The smallest component above the detection threshold that counts as part of the body: 1 % of
+/// the largest, and at least 3 pixels in a noisy image (1 in a noiseless one).
+fn keep_area(stats: &Stats, largest: usize) -> usize {
+    let min_area = if stats.noise_sigma > 0.0 { 3 } else { 1 };
+    min_area.max(largest / 100)
+}
+
+/// The body's pixels, row-major: with a noise-free background (`noise_sigma = 0`) every pixel
+/// above the background level; otherwise the components [`detect`] keeps (above its detection
+/// threshold, background + 5σ, not noise specks), grown by hysteresis through the 8-connected
+/// pixels above its faint threshold (background + 3σ), so that the dim limb and terminator
+/// belong to the body while the background's noise does not.
+pub fn body_mask(image: &Image, det: &Detection) -> Vec<bool> {
+    let bg = det.stats.background;
+    if det.stats.noise_sigma == 0.0 {
+        return image.data.iter().map(|&x| x > bg).collect();
+    }
+    let (w, h) = (image.width, image.height);
+    let mask: Vec<bool> = image
+        .data
+        .iter()
+        .map(|&x| x > det.detect_threshold)
+        .collect();
+    let (labels, comps) = label_components(&mask, w, h);
+    let largest = comps.iter().map(|c| c.area).max().unwrap_or(0);
+    let keep = keep_area(&det.stats, largest);
+    let kept: Vec<bool> = std::iter::once(false)
+        .chain(comps.iter().map(|c| c.area >= keep))
+        .collect();
+    let mut inside: Vec<bool> = labels.iter().map(|&l| kept[l as usize]).collect();
+    grow(&mut inside, w, h, |k| image.data[k] > det.faint_threshold);
+    inside
+}
+
+/// Hysteresis: adds to `inside` every pixel 8-connected to it through pixels where `keep` holds.
+pub(crate) fn grow(inside: &mut [bool], w: usize, h: usize, keep: impl Fn(usize) -> bool) {
+    let mut stack: Vec<usize> = (0..inside.len()).filter(|&k| inside[k]).collect();
+    while let Some(k) = stack.pop() {
+        let (x, y) = (k % w, k / w);
+        for ny in y.saturating_sub(1)..(y + 2).min(h) {
+            for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                let n = ny * w + nx;
+                if !inside[n] && keep(n) {
+                    inside[n] = true;
+                    stack.push(n);
+                }
+            }
+        }
+    }
 }
 
 /// Otsu's threshold of the pixels inside `region`: the level that maximises the between-class
@@ -291,19 +342,13 @@ mod tests {
 
     #[test]
     fn blank_saturated_border() {
-        assert!(matches!(
-            detect(&Image::zeros(32, 32)),
-            Err(AnalysisError::Blank)
-        ));
+        assert!(matches!(detect(&Image::zeros(32, 32)), Err(Refusal::Blank)));
         let white = Image::from_fn(32, 32, |_, _| 255.0);
-        assert!(matches!(detect(&white), Err(AnalysisError::Saturated)));
+        assert!(matches!(detect(&white), Err(Refusal::Saturated)));
         let mostly_white = Image::from_fn(32, 32, |i, _| if i < 3 { 0.0 } else { 255.0 });
-        assert!(matches!(
-            detect(&mostly_white),
-            Err(AnalysisError::Saturated)
-        ));
+        assert!(matches!(detect(&mostly_white), Err(Refusal::Saturated)));
         let edge = disc(64, 64, 5.0, 30.0, 10.0, 200.0);
-        assert!(matches!(detect(&edge), Err(AnalysisError::TouchesBorder)));
+        assert!(matches!(detect(&edge), Err(Refusal::TouchesBorder)));
     }
 
     #[test]

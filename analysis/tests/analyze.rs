@@ -94,6 +94,8 @@ fn json_results_for_8_and_16_bit_png_and_exr() {
             "range",
             "cee_px",
             "error",
+            "error_code",
+            "background",
         ] {
             assert!(r.get(key).is_some(), "missing {key} in {r}");
         }
@@ -122,11 +124,11 @@ fn csv_overlay_errors_and_lighting_override() {
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(
         lines[0],
-        "image,method,u,v,radius_px,range,cee_px,error,seconds"
+        "image,method,u,v,radius_px,range,cee_px,error_code,error,background,seconds"
     );
     assert_eq!(lines.len(), 1 + 2 * 3);
     for line in &lines[4..] {
-        assert!(line.contains(",,,,,,blank image"), "{line}");
+        assert!(line.contains(",,,,,,blank,blank image"), "{line}");
     }
     let overlay = image::open(overlays.join("ball.png")).unwrap().to_rgb8();
     assert_eq!(overlay.dimensions(), (256, 256));
@@ -140,6 +142,7 @@ fn csv_overlay_errors_and_lighting_override() {
     let (_, stdout, _) = run(&[bare.to_str().unwrap(), "--json", "--methods", "cls"]);
     let r: Vec<Value> = serde_json::from_str(&stdout).unwrap();
     assert!(r[0]["u"].is_null() && r[0]["error"].as_str().unwrap().contains("lighting"));
+    assert_eq!(r[0]["error_code"], "no_lighting");
     let (ok, stdout, _) = run(&[
         bare.to_str().unwrap(),
         "--json",
@@ -169,6 +172,7 @@ fn unreadable_inputs_fail_with_a_message() {
     assert!(stderr.contains("missing.png"), "{stderr}");
     let r: Vec<Value> = serde_json::from_str(&stdout).unwrap();
     assert!(r.iter().all(|r| r["u"].is_null() && r["error"].is_string()));
+    assert!(r.iter().all(|r| r["error_code"] == "io"), "{r:?}");
     // A malformed sidecar is an input error too.
     sphere_case(dir.path(), "bad", "png", 230.0);
     std::fs::write(dir.path().join("bad.json"), "{ not json").unwrap();
@@ -176,4 +180,28 @@ fn unreadable_inputs_fail_with_a_message() {
     assert!(!ok && stderr.contains("bad.json"), "{stderr}");
     let (ok, _, stderr) = run(&["x.png", "--methods", "nope"]);
     assert!(!ok && stderr.contains("unknown method"), "{stderr}");
+}
+
+#[test]
+fn lists_the_methods_with_their_form() {
+    let (ok, stdout, stderr) = run(&["--list-methods"]);
+    assert!(ok, "{stderr}");
+    let forms: Vec<(&str, &str)> = stdout
+        .lines()
+        .map(|l| {
+            let mut w = l.split_whitespace();
+            (w.next().unwrap(), w.next().unwrap())
+        })
+        .collect();
+    for (name, form) in [
+        ("cob", "paper"),
+        ("cob-raw", "variant"),
+        ("cls", "variant"),
+        ("cls-bin", "paper"),
+        ("ef", "paper"),
+        ("ef-trim", "variant"),
+        ("ef-algebraic", "variant"),
+    ] {
+        assert!(forms.contains(&(name, form)), "{name} {form}: {stdout}");
+    }
 }

@@ -3,10 +3,18 @@
 
 #![allow(clippy::too_many_arguments)]
 
-use analysis::methods::{Context, Method, Options, by_name};
-use analysis::{AnalysisError, Image, Lighting};
+use analysis::methods::{Context, Method, Options, REGISTRY, by_name};
+use analysis::{Image, Lighting, Refusal};
 
-const ALL: [&str; 5] = ["cob", "iwc", "cls", "cls-bin", "ef"];
+const ALL: [&str; 7] = [
+    "cob",
+    "iwc",
+    "cls",
+    "cls-bin",
+    "ef",
+    "ef-algebraic",
+    "ef-trim",
+];
 
 fn method(name: &str) -> Box<dyn Method> {
     by_name(name, &Options::default()).unwrap()
@@ -126,7 +134,7 @@ fn uniform_discs_and_ellipses_every_method_within_005_px() {
             );
             // EF's radius of a disc is its radius (CLS's templates are limb-darkened, so its
             // best sphere for a uniform disc is larger).
-            if a == b && name == "ef" {
+            if a == b && name.starts_with("ef") {
                 let r = e.radius_px.unwrap();
                 assert!((r - a).abs() < 0.05, "{name} radius {r} vs {a}");
             }
@@ -151,7 +159,7 @@ fn lambertian_spheres_at_phase_0_to_150() {
     // R = 240 px: at the study's scale (R ≈ 200 px) pixelisation alone moves IWC by up to
     // 0.09 % of R at 150°; a little larger keeps that well inside the 0.1 % budget.
     let r = 240.0;
-    let mut worst = [0.0f64; 5];
+    let mut worst = [0.0f64; ALL.len()];
     for (k, phase) in [0.0, 30.0, 60.0, 90.0, 120.0, 150.0]
         .into_iter()
         .enumerate()
@@ -193,7 +201,7 @@ fn lambertian_spheres_at_phase_0_to_150() {
                     println!(
                         "{name:8} α={phase:5}: centre error {err:.3} px, radius {rad:.2} (true {r})"
                     );
-                    let tol = if *name == "ef" { 1.0 } else { 0.5 };
+                    let tol = if name.starts_with("ef") { 1.0 } else { 0.5 };
                     assert!(err < tol, "{name} at {phase}°: {err} px off");
                     if name.starts_with("cls") {
                         assert!(
@@ -285,26 +293,24 @@ fn blank_saturated_and_border_touching_images_are_refused() {
     let blank = Image::zeros(128, 128);
     let white = Image::from_fn(128, 128, |_, _| 255.0);
     let edge = ellipse_image(128, 128, 10.0, 64.0, 30.0, 30.0, 0.0, 200.0);
-    for name in ALL {
-        let m = method(name);
-        assert!(
-            matches!(m.estimate(&blank, &ctx), Err(AnalysisError::Blank)),
+    let mut nan = blank.clone();
+    nan.data[77] = f32::NAN;
+    for entry in REGISTRY {
+        let (name, m) = (entry.name, method(entry.name));
+        assert_eq!(m.estimate(&blank, &ctx), Err(Refusal::Blank), "{name}");
+        assert_eq!(m.estimate(&white, &ctx), Err(Refusal::Saturated), "{name}");
+        assert_eq!(
+            m.estimate(&edge, &ctx),
+            Err(Refusal::TouchesBorder),
             "{name}"
         );
-        assert!(
-            matches!(m.estimate(&white, &ctx), Err(AnalysisError::Saturated)),
-            "{name}"
-        );
-        assert!(
-            matches!(m.estimate(&edge, &ctx), Err(AnalysisError::TouchesBorder)),
-            "{name}"
-        );
+        assert_eq!(m.estimate(&nan, &ctx), Err(Refusal::InvalidImage), "{name}");
     }
     let disc = ellipse_image(128, 128, 64.0, 64.0, 30.0, 30.0, 0.0, 200.0);
-    assert!(matches!(
+    assert_eq!(
         method("cls").estimate(&disc, &Context::default()),
-        Err(AnalysisError::MissingLighting)
-    ));
+        Err(Refusal::MissingLighting)
+    );
 }
 
 /// Deterministic Gaussian noise (Box–Muller on a 64-bit LCG).
@@ -364,11 +370,44 @@ fn noisy_8_bit_sphere_with_a_background() {
     let miss = (noisy.u - quiet.u).hypot(noisy.v - quiet.v);
     println!("cob noisy vs noiseless, background subtracted: {miss:.3} px");
     assert!(miss < 0.2, "{miss}");
-    let plain = method("cob").estimate(&img, &ctx).unwrap();
+    let plain = method("cob-raw").estimate(&img, &ctx).unwrap();
     assert!(
         (plain.u - quiet.u).hypot(plain.v - quiet.v) > 1.0,
         "the unthresholded noise pulls"
     );
+}
+
+#[test]
+fn cob_and_iwc_remove_the_measured_background_by_default() {
+    // A small phase-90° sphere in a large frame with a dark-current offset and read noise
+    // clipped at zero: the raw forms are pulled toward the frame centre, the default ones
+    // (measured background, body pixels only) are not.
+    let (cu, cv, r, phase, az) = (190.3, 320.8, 46.0, 90.0, 30.0);
+    let clean = quantise(&sphere_image(512, 512, cu, cv, r, phase, az, 4), 200.0);
+    let noisy = add_noise(&clean, 4.0, 3.0, 7);
+    let ctx = lit(phase, az);
+    for (name, raw) in [("cob", "cob-raw"), ("iwc", "iwc-raw")] {
+        let truth = method(raw).estimate(&clean, &ctx).unwrap();
+        // Noiseless with a black background: the default is the raw form exactly.
+        let same = method(name).estimate(&clean, &ctx).unwrap();
+        assert_eq!((same.u, same.v), (truth.u, truth.v), "{name}");
+        assert_eq!(same.background, Some(0.0));
+        let fixed = method(name).estimate(&noisy, &ctx).unwrap();
+        let pulled = method(raw).estimate(&noisy, &ctx).unwrap();
+        let (miss, pull) = (
+            (fixed.u - truth.u).hypot(fixed.v - truth.v),
+            (pulled.u - truth.u).hypot(pulled.v - truth.v),
+        );
+        println!(
+            "{name}: noiseless offset {:.2} px; noisy: default misses by {miss:.3} px \
+             (background {:?}), raw by {pull:.2} px",
+            truth.cee([cu, cv]),
+            fixed.background
+        );
+        assert!(pull > 3.0, "{raw} should be pulled: {pull}");
+        assert!(miss < 0.3, "{name}: {miss}");
+        assert!(pulled.background.is_none());
+    }
 }
 
 #[test]
@@ -380,10 +419,7 @@ fn a_body_too_small_for_an_outline_is_refused() {
     for name in ["cls", "ef"] {
         let e = method(name).estimate(&img, &ctx);
         assert!(
-            matches!(
-                e,
-                Err(AnalysisError::NoLimb(_) | AnalysisError::FitFailed(_))
-            ),
+            matches!(e, Err(Refusal::NoLimb | Refusal::TooSmall)),
             "{name}: {e:?}"
         );
     }

@@ -11,7 +11,8 @@ use anyhow::{Context as _, Result, bail};
 use clap::Parser;
 use rayon::prelude::*;
 
-use analysis::methods::{self, DEFAULT_METHODS, Method, Options};
+use analysis::AnalysisError;
+use analysis::methods::{self, DEFAULT_METHODS, Method, Options, REGISTRY};
 use analysis::overlay::write_overlay;
 use analysis::result::MethodResult;
 use analysis::sidecar::Sidecar;
@@ -22,15 +23,19 @@ use analysis::{Lighting, read_image};
     name = "analyze",
     version,
     about = "Estimate a small body's centre in images with CoB, IWC, CLS and EF",
-    after_help = "Methods: cob, iwc, cls, cls-bin (CLS on binarised images), ef.\n\
-                  A method that cannot estimate reports an `error` and no numbers; the exit status \
-                  is non-zero only when an image or sidecar cannot be read."
+    after_help = "Methods (--list-methods describes them): cob, cob-raw, iwc, iwc-raw, cls, \
+                  cls-bin, ef, ef-algebraic, ef-trim.\n\
+                  A method that cannot estimate reports an `error` and its `error_code`, and no \
+                  numbers; the exit status is non-zero only when an image or sidecar cannot be read."
 )]
 struct Args {
     /// Images to analyse (.png 8/16-bit, .jpg, .exr); each one's sidecar NAME.json is read if
     /// present.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "list_methods")]
     images: Vec<PathBuf>,
+    /// List the methods (name, paper form or project variant, description) and exit.
+    #[arg(long)]
+    list_methods: bool,
     /// Comma-separated methods to run.
     #[arg(long, value_delimiter = ',', default_values_t = DEFAULT_METHODS.iter().map(|s| s.to_string()))]
     methods: Vec<String>,
@@ -52,7 +57,8 @@ struct Args {
     /// The body's radius in the scene's unit, for the range estimate (overrides the sidecar).
     #[arg(long)]
     body_radius: Option<f64>,
-    /// Background threshold subtracted before CoB/IWC weighting (none by default).
+    /// A fixed background level for cob/iwc, subtracted over the whole frame, in place of the
+    /// level they measure from the image (the raw forms cob-raw/iwc-raw ignore it).
     #[arg(long)]
     background: Option<f32>,
     /// Write each image with the estimates (red) and the true centre (green cross) to DIR.
@@ -75,6 +81,12 @@ fn main() {
 
 fn run() -> Result<()> {
     let args = Args::parse();
+    if args.list_methods {
+        for e in REGISTRY {
+            println!("{:13} {:8} {}", e.name, e.form(), e.description);
+        }
+        return Ok(());
+    }
     let options = Options {
         background: args.background,
     };
@@ -121,20 +133,20 @@ fn run() -> Result<()> {
 
 fn analyse(path: &Path, methods: &[Box<dyn Method>], args: &Args) -> ImageOutcome {
     let name = path.display().to_string();
-    let failure = |message: String| ImageOutcome {
+    let failure = |error: AnalysisError| ImageOutcome {
         results: methods
             .iter()
-            .map(|m| MethodResult::failed(&name, m.name(), &message))
+            .map(|m| MethodResult::failed(&name, m.name(), &error))
             .collect(),
-        unreadable: Some(message),
+        unreadable: Some(error.to_string()),
     };
     let image = match read_image(path) {
         Ok(img) => img,
-        Err(e) => return failure(e.to_string()),
+        Err(e) => return failure(e),
     };
     let sidecar = match Sidecar::beside(path) {
         Ok(s) => s.unwrap_or_default(),
-        Err(e) => return failure(e.to_string()),
+        Err(e) => return failure(e),
     };
     let mut ctx = sidecar.context();
     if let (Some(phase), Some(az)) = (args.phase_deg, args.azimuth_deg) {
@@ -176,12 +188,12 @@ fn print_table(results: &[&MethodResult]) {
         .unwrap_or(5)
         .max(5);
     println!(
-        "{:width$}  {:7}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8}  error",
+        "{:width$}  {:12}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8}  error",
         "image", "method", "u", "v", "radius_px", "range", "cee_px", "seconds"
     );
     for r in results {
         println!(
-            "{:width$}  {:7}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8.4}  {}",
+            "{:width$}  {:12}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8.4}  {}",
             r.image,
             r.method,
             num(r.u, 3),

@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 use rayon::prelude::*;
 
 use super::{Context, Estimate, Method};
-use crate::error::{AnalysisError, Result};
+use crate::error::Refusal;
 use crate::image_io::Image;
 use crate::lighting::Lighting;
 use crate::ncc::{
@@ -122,21 +122,16 @@ impl Method for Cls {
         }
     }
 
-    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate> {
+    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate, Refusal> {
         let det = detect(image)?;
-        let lighting = ctx.lighting.ok_or(AnalysisError::MissingLighting)?;
+        let lighting = ctx.lighting.ok_or(Refusal::MissingLighting)?;
         let delta = lighting.lit_fraction();
         if delta < 1e-3 {
-            return Err(AnalysisError::NoLimb(format!(
-                "at phase {}° almost none of a sphere's disc is lit",
-                lighting.phase_deg
-            )));
+            return Err(Refusal::Unlit);
         }
         let r0 = (det.lit_pixels as f64 / (delta * std::f64::consts::PI)).sqrt();
         if r0 < 2.0 {
-            return Err(AnalysisError::FitFailed(format!(
-                "body too small ({r0:.1} px)"
-            )));
+            return Err(Refusal::TooSmall);
         }
 
         // The image the templates are compared with: background removed, or binarised.
@@ -232,9 +227,7 @@ impl Method for Cls {
             .max_by(|&a, &b| peaks[a].2.total_cmp(&peaks[b].2))
             .expect("non-empty family");
         if peaks[k_best].2.is_nan() || peaks[k_best].2 <= 0.0 {
-            return Err(AnalysisError::FitFailed(
-                "no template correlates with the image".into(),
-            ));
+            return Err(Refusal::NoCorrelation);
         }
         let dk = if k_best > 0 && k_best + 1 < peaks.len() {
             parabola_vertex(peaks[k_best - 1].2, peaks[k_best].2, peaks[k_best + 1].2)
@@ -263,14 +256,13 @@ impl Method for Cls {
             (u, v) = (fu, fv);
         }
         if !(u.is_finite() && v.is_finite() && radius.is_finite()) {
-            return Err(AnalysisError::FitFailed(
-                "the correlation peak is not finite".into(),
-            ));
+            return Err(Refusal::FitFailed);
         }
         Ok(Estimate {
             u,
             v,
             radius_px: Some(radius),
+            background: None,
         })
     }
 }

@@ -1,47 +1,107 @@
-//! CoB, centre of brightness: `u = Σ I·x / Σ I`, `v = Σ I·y / Σ I` over pixel centres.
+//! CoB, centre of brightness: `u = Σ w·x / Σ w`, `v = Σ w·y / Σ w` over pixel centres, with
+//! weights `w = max(0, I − b)`.
+//!
+//! The background `b` ([`Background`]):
+//!
+//! * measured (the default, `cob`): `b` is the frame's background level (median of its rim,
+//!   [`crate::segment::stats`]) and only the body's pixels count ([`body_mask`]: the detected
+//!   body grown through the pixels above `b + 3σ`). Noise clipped at zero (dark current, read
+//!   noise) has a positive mean: weighting the whole frame pulls the centroid toward the frame
+//!   centre (a phase-90° sphere of radius 46 px: 27.1 px from the centre of mass without noise,
+//!   8.6 px with it). With a noise-free background (σ = 0) the mask is every pixel above `b`,
+//!   so on a noiseless frame with a black background this is exactly the raw form.
+//! * fixed (`Options::background`): a given level subtracted over the whole frame;
+//! * raw (`cob-raw`, this project's variant): `b = 0` over the whole frame.
 
 use super::{Context, Estimate, Method};
-use crate::error::{AnalysisError, Result};
+use crate::error::Refusal;
 use crate::image_io::Image;
-use crate::segment::detect;
+use crate::segment::{body_mask, detect};
 
-/// Centre of brightness, optionally above a background threshold.
+/// What CoB and IWC subtract before weighting.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum Background {
+    /// The frame's measured background level, over the body's pixels only.
+    #[default]
+    Measured,
+    /// A given level, over the whole frame.
+    Fixed(f32),
+    /// Nothing: the raw frame.
+    Raw,
+}
+
+impl From<Option<f32>> for Background {
+    /// A given level, or the measured one when `None`.
+    fn from(level: Option<f32>) -> Self {
+        level.map_or(Self::Measured, Self::Fixed)
+    }
+}
+
+/// Centre of brightness.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Cob {
-    background: Option<f32>,
+    background: Background,
 }
 
 impl Cob {
-    /// `background`: subtracted from every pixel (negative results count as 0); none by default.
+    /// `background`: a fixed level subtracted from every pixel (negative results count as 0);
+    /// `None` measures it from the image and weights the body's pixels only (the default).
     pub fn new(background: Option<f32>) -> Self {
-        Self { background }
+        Self {
+            background: background.into(),
+        }
+    }
+
+    /// The raw form (`cob-raw`): weights `I` over the whole frame, nothing subtracted.
+    pub fn raw() -> Self {
+        Self {
+            background: Background::Raw,
+        }
     }
 }
 
 impl Method for Cob {
     fn name(&self) -> &'static str {
-        "cob"
+        match self.background {
+            Background::Raw => "cob-raw",
+            _ => "cob",
+        }
     }
 
-    fn estimate(&self, image: &Image, _ctx: &Context) -> Result<Estimate> {
+    fn estimate(&self, image: &Image, _ctx: &Context) -> Result<Estimate, Refusal> {
         weighted_centroid(image, self.background, 1)
     }
 }
 
-/// The centroid of `image` with weights `max(0, I − background)^power` over pixel centres, after
-/// the checks every method makes (blank, saturated, touching the border).
+/// The centroid of `image` with weights `max(0, I − b)^power` over pixel centres, after the
+/// checks every method makes (blank, saturated, touching the border); `b` and the pixels that
+/// count as [`Background`] says.
 pub(crate) fn weighted_centroid(
     image: &Image,
-    background: Option<f32>,
+    background: Background,
     power: i32,
-) -> Result<Estimate> {
-    detect(image)?;
-    let bg = background.unwrap_or(0.0) as f64;
+) -> Result<Estimate, Refusal> {
+    let det = detect(image)?;
+    let (bg, mask) = match background {
+        Background::Measured => (
+            Some(det.stats.background as f64),
+            Some(body_mask(image, &det)),
+        ),
+        Background::Fixed(t) => (Some(t as f64), None),
+        Background::Raw => (None, None),
+    };
+    let b = bg.unwrap_or(0.0);
     let (mut sw, mut sx, mut sy) = (0.0f64, 0.0f64, 0.0f64);
     for j in 0..image.height {
         let (mut rw, mut rx) = (0.0f64, 0.0f64);
+        let counts = mask
+            .as_ref()
+            .map(|m| &m[j * image.width..(j + 1) * image.width]);
         for (i, &x) in image.row(j).iter().enumerate() {
-            let w = (x as f64 - bg).max(0.0).powi(power);
+            if counts.is_some_and(|c| !c[i]) {
+                continue;
+            }
+            let w = (x as f64 - b).max(0.0).powi(power);
             rw += w;
             rx += w * (i as f64 + 0.5);
         }
@@ -50,11 +110,12 @@ pub(crate) fn weighted_centroid(
         sy += rw * (j as f64 + 0.5);
     }
     if sw.is_nan() || sw <= 0.0 {
-        return Err(AnalysisError::Blank);
+        return Err(Refusal::Blank);
     }
     Ok(Estimate {
         u: sx / sw,
         v: sy / sw,
         radius_px: None,
+        background: bg,
     })
 }

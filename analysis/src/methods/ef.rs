@@ -1,4 +1,4 @@
-//! EF, least-squares ellipse fitting to the body's lit limb.
+//! EF, least-squares ellipse fitting to the body's usable limb.
 //!
 //! 1. Binarise (Otsu's threshold by default) and keep the largest 8-connected component,
 //!    grown by hysteresis through the pixels above the faint level (background + 3σ) connected
@@ -9,30 +9,77 @@
 //!    profile of a smooth limb, `A + B·sqrt(e − x)` inside the edge `e` and 0 outside, averaged
 //!    over each pixel ([`limb_edge`]): exact for an anti-aliased step edge (`B = 0`) and for the
 //!    limb of a Lambertian sphere, whose brightness falls or rises as the square root of depth.
-//! 3. Keep the lit limb: with the lighting known and α > 0, the points are rotated so that the
-//!    projected light vector is vertical, and only points whose outward normal faces the Sun
-//!    (within 80°) are kept; terminator points, whose normals face away, are dropped.
-//! 4. Halíř–Flusser direct least-squares ellipse fit, repeated without the points farther than
-//!    3 robust standard deviations from it (noise specks, stray terminator points), then once more
-//!    with each point re-placed along the fitted ellipse's normal; the centre is the estimate, the
-//!    mean of the semi-axes the radius.
+//! 3. Keep the usable limb ([`usable_limb`]): the points where the outline found is within a
+//!    pixel of the limb. For a sphere of apparent radius `R` at phase `α`, the terminator
+//!    projects to a half-ellipse of semi-axes `R` (across the Sun) and `R·|cos α|` (along it)
+//!    that meets the limb where the limb's normal is perpendicular to the Sun's image
+//!    direction. Along the normal at angle `θ` from the Sun's image direction (`c = cos θ`) it
+//!    lies inside the limb by
+//!
+//!    `g(θ) = R·(1 − |cos α| / sqrt(c² + cos²α·(1 − c²)))`,
+//!
+//!    on the anti-Sun side (`c < 0`) for `α < 90°`, on the Sun side for `α > 90°`; at most
+//!    `R·(1 − cos α)`, at the anti-Sun point. A point is kept when
+//!    * it faces the Sun (`c ≥ cos 80°`: the lit limb is the outline there), unless `α > 90°`
+//!      and the lit crescent behind it is thinner than a pixel (`g(θ) < 1 px`), where the edge
+//!      is the terminator's as much as the limb's; or
+//!    * `α < 90°` and the terminator lies within a pixel of the limb (`g(θ) ≤ 1 px`): the
+//!      outline found there, the terminator's, is within a pixel of the limb.
+//!
+//!    So when `R·(1 − cos α) ≤ 1 px` (a small phase, or a small body) the whole outline is kept;
+//!    at larger phases the anti-Sun side is dropped but for the cusps. `R` is half the outline's
+//!    extent across the Sun's image direction (the lit part of a body always spans it). The
+//!    rule is applied twice: with `θ` the angle of the point's edge normal, then (when it drops
+//!    anything) with `θ` the direction of the point from a preliminary centre, the trimmed
+//!    algebraic fit of the first selection: edge normals on the soft, noisy terminator point
+//!    anywhere, and the terminator's points would otherwise reach the fit. Without the lighting
+//!    every point is kept.
+//! 4. Fit ([`Fit`]): the Halíř–Flusser direct least-squares (algebraic) fit, then, by default,
+//!    its geometric refinement (orthogonal point-to-ellipse distances by Levenberg–Marquardt,
+//!    [`refine_geometric`]) to all the limb points: the paper's eq. 5. Each point is then re-placed
+//!    along the fitted ellipse's normal (the shading gradient tilts the first normals) and the
+//!    fit repeated; the centre is the estimate, the mean of the semi-axes the radius.
+//!
+//!    This project's variants: [`Fit::Algebraic`] (`ef-algebraic`) stops at the algebraic fit;
+//!    [`Fit::Trimmed`] (`ef-trim`) repeats the algebraic fit without the points farther than 3
+//!    robust standard deviations from it, up to 6 rounds. Trimming is not in the paper: on real
+//!    shapes it discards 15–26 % of the boundary and gives EF's worst errors.
 
 use super::{Context, Estimate, Method};
-use crate::ellipse::{Ellipse, fit_ellipse};
-use crate::error::{AnalysisError, Result};
+use crate::ellipse::{Ellipse, fit_ellipse, refine_geometric};
+use crate::error::Refusal;
 use crate::image_io::Image;
-use crate::segment::{BBox, detect, label_components, otsu_threshold};
+use crate::segment::{BBox, detect, grow, label_components, otsu_threshold};
 
 /// Cosine of the widest angle between a kept limb point's outward normal and the Sun direction.
 const MIN_SUN_COS: f64 = 0.17; // 80°
 /// Fewest limb points a fit is attempted with.
 const MIN_POINTS: usize = 12;
 
-/// Ellipse fitting to the lit limb.
+/// Most a usable outline point may lie from the limb (px): see the module doc, step 3.
+const TERMINATOR_TOLERANCE_PX: f64 = 1.0;
+
+/// How the ellipse is fitted to the limb points.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Fit {
+    /// Algebraic start, then orthogonal-distance (geometric) least squares, all points: the
+    /// paper's form (`ef`).
+    #[default]
+    Geometric,
+    /// Halíř–Flusser algebraic least squares only, all points (`ef-algebraic`, a variant).
+    Algebraic,
+    /// Algebraic least squares refitted without the points beyond 3 robust σ, up to 6 rounds
+    /// (`ef-trim`, a variant).
+    Trimmed,
+}
+
+/// Ellipse fitting to the usable limb.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Ef {
     /// Binarisation threshold; Otsu's over the body's bounding box when `None`.
     pub threshold: Option<f32>,
+    /// The fit.
+    pub fit: Fit,
 }
 
 /// A sub-pixel edge point and its outward unit normal.
@@ -78,28 +125,41 @@ impl EdgePoint {
 
 impl Method for Ef {
     fn name(&self) -> &'static str {
-        "ef"
+        match self.fit {
+            Fit::Geometric => "ef",
+            Fit::Algebraic => "ef-algebraic",
+            Fit::Trimmed => "ef-trim",
+        }
     }
 
-    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate> {
+    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate, Refusal> {
         let ellipse = self.fit(image, ctx)?.0;
         Ok(Estimate {
             u: ellipse.cx,
             v: ellipse.cy,
             radius_px: Some(0.5 * (ellipse.a + ellipse.b)),
+            background: None,
         })
     }
 }
 
 impl Ef {
+    /// EF with the given fit and Otsu's threshold.
+    pub fn new(fit: Fit) -> Self {
+        Self {
+            threshold: None,
+            fit,
+        }
+    }
+
     /// The fitted ellipse and the limb points it was fitted to.
     ///
     /// The points are placed twice: first with edge normals from the image gradient, then with
     /// the normals of the first fit (the shading gradient tilts the first ones), and refitted.
-    pub fn fit(&self, image: &Image, ctx: &Context) -> Result<(Ellipse, Vec<EdgePoint>)> {
+    pub fn fit(&self, image: &Image, ctx: &Context) -> Result<(Ellipse, Vec<EdgePoint>), Refusal> {
         let points = self.limb_points(image, ctx)?;
         let sun = ctx.lighting.map_or([0.0, -1.0], |l| l.image_direction());
-        let (mut ellipse, mut points) = fit_trimmed(points, sun)?;
+        let (mut ellipse, mut points) = self.fit_points(points, sun)?;
         let relocated: Vec<EdgePoint> = points
             .iter()
             .filter_map(|p| {
@@ -108,19 +168,34 @@ impl Ef {
             })
             .collect();
         if relocated.len() >= MIN_POINTS {
-            (ellipse, points) = fit_trimmed(relocated, sun)?;
+            (ellipse, points) = self.fit_points(relocated, sun)?;
         }
         let size = (image.width.max(image.height)) as f64;
         if !(ellipse.a < 4.0 * size && ellipse.cx.is_finite() && ellipse.cy.is_finite()) {
-            return Err(AnalysisError::FitFailed(
-                "the fitted ellipse is implausibly large".into(),
-            ));
+            return Err(Refusal::ImplausibleFit);
         }
         Ok((ellipse, points))
     }
 
+    /// The ellipse of [`Ef::fit`]'s kind through `points`, and the points it kept.
+    fn fit_points(
+        &self,
+        points: Vec<EdgePoint>,
+        sun: [f64; 2],
+    ) -> Result<(Ellipse, Vec<EdgePoint>), Refusal> {
+        match self.fit {
+            Fit::Trimmed => fit_trimmed(points, sun),
+            Fit::Algebraic => Ok((fit_sun_up(&points, sun)?, points)),
+            Fit::Geometric => {
+                let start = fit_sun_up(&points, sun)?;
+                let xy: Vec<(f64, f64)> = points.iter().map(|p| (p.x, p.y)).collect();
+                Ok((refine_geometric(&xy, &start)?, points))
+            }
+        }
+    }
+
     /// The sub-pixel outline points of the body, lit limb only when the lighting is known.
-    pub fn limb_points(&self, image: &Image, ctx: &Context) -> Result<Vec<EdgePoint>> {
+    pub fn limb_points(&self, image: &Image, ctx: &Context) -> Result<Vec<EdgePoint>, Refusal> {
         let det = detect(image)?;
         let bg = det.stats.background;
         let pad = 3;
@@ -147,7 +222,7 @@ impl Ef {
         let body = comps
             .iter()
             .max_by_key(|c| c.area)
-            .ok_or(AnalysisError::Blank)?
+            .ok_or(Refusal::Blank)?
             .label;
         let mut inside: Vec<bool> = labels.iter().map(|&l| l == body).collect();
         grow(&mut inside, rw, rh, |k| at(k % rw, k / rw) > faint);
@@ -170,24 +245,69 @@ impl Ef {
                 }
             }
         }
-        let phase = ctx.lighting.map_or(0.0, |l| l.phase_deg);
-        if let Some(l) = ctx.lighting.filter(|_| phase > 0.5) {
+        if let Some(l) = ctx.lighting {
             let [sx, sy] = l.image_direction();
-            points.retain(|p| p.nx * sx + p.ny * sy >= MIN_SUN_COS);
+            // Half the outline's extent across the Sun's image direction.
+            let (lo, hi) = points
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                    let d = -p.x * sy + p.y * sx;
+                    (lo.min(d), hi.max(d))
+                });
+            let radius = 0.5 * (hi - lo).max(0.0);
+            points.retain(|p| usable_limb(p.nx * sx + p.ny * sy, l.phase_deg, radius));
+            // Edge normals are unreliable on the soft, noisy terminator: where the rule drops
+            // anything, a point must also be usable by its direction from a preliminary centre
+            // (the trimmed algebraic fit, used for nothing else).
+            if !usable_limb(-1.0, l.phase_deg, radius) && points.len() >= MIN_POINTS {
+                let (centre, _) = fit_trimmed(points.clone(), [sx, sy])?;
+                points.retain(|p| {
+                    let (dx, dy) = (p.x - centre.cx, p.y - centre.cy);
+                    let d = dx.hypot(dy);
+                    d > 0.0 && usable_limb((dx * sx + dy * sy) / d, l.phase_deg, radius)
+                });
+            }
         }
         if points.len() < MIN_POINTS {
-            return Err(AnalysisError::NoLimb(format!(
-                "{} limb points, {MIN_POINTS} needed",
-                points.len()
-            )));
+            return Err(Refusal::NoLimb);
         }
         Ok(points)
     }
 }
 
+/// How far inside the limb of a sphere of apparent radius `radius_px` its terminator lies at
+/// phase `phase_deg`, along the limb normal whose cosine with the Sun's image direction is
+/// `cos_sun` (`g(θ)` of the module doc; the terminator is on the anti-Sun side below 90°, on
+/// the Sun side above).
+pub fn terminator_gap(cos_sun: f64, phase_deg: f64, radius_px: f64) -> f64 {
+    let ca = phase_deg.to_radians().cos();
+    let c2 = cos_sun.clamp(-1.0, 1.0).powi(2);
+    let denom = (c2 + ca * ca * (1.0 - c2)).sqrt();
+    if denom <= 0.0 {
+        return 0.0; // α = 90° at the cusps: the terminator is the line across the disc
+    }
+    radius_px * (1.0 - ca.abs() / denom)
+}
+
+/// Whether an outline point whose outward normal has cosine `cos_sun` with the Sun's image
+/// direction lies within a pixel of the limb of a sphere of apparent radius `radius_px` at
+/// phase `phase_deg` (the rule of the module doc, step 3).
+pub fn usable_limb(cos_sun: f64, phase_deg: f64, radius_px: f64) -> bool {
+    let gap = terminator_gap(cos_sun, phase_deg, radius_px);
+    if cos_sun >= MIN_SUN_COS {
+        // The lit limb, unless the crescent behind it is thinner than a pixel.
+        phase_deg <= 90.0 || gap >= TERMINATOR_TOLERANCE_PX
+    } else {
+        phase_deg < 90.0 && gap <= TERMINATOR_TOLERANCE_PX
+    }
+}
+
 /// Fits an ellipse, then drops points farther from it than 3 robust standard deviations of the
 /// distances (at least 0.5 px) and refits, until no point is dropped (at most 6 rounds).
-fn fit_trimmed(mut points: Vec<EdgePoint>, sun: [f64; 2]) -> Result<(Ellipse, Vec<EdgePoint>)> {
+fn fit_trimmed(
+    mut points: Vec<EdgePoint>,
+    sun: [f64; 2],
+) -> Result<(Ellipse, Vec<EdgePoint>), Refusal> {
     let mut ellipse = fit_sun_up(&points, sun)?;
     for _ in 0..6 {
         let dist: Vec<f64> = points
@@ -224,7 +344,7 @@ fn ellipse_distance(e: &Ellipse, x: f64, y: f64) -> f64 {
 
 /// Fits an ellipse to the points rotated so that the light vector `sun` points to image up
 /// (`−v`), and rotates the result back.
-fn fit_sun_up(points: &[EdgePoint], sun: [f64; 2]) -> Result<Ellipse> {
+fn fit_sun_up(points: &[EdgePoint], sun: [f64; 2]) -> Result<Ellipse, Refusal> {
     // Rotation taking (sx, sy) to (0, −1): cos θ = −sy, sin θ = −sx.
     let (c, s) = (-sun[1], -sun[0]);
     let rotated: Vec<(f64, f64)> = points
@@ -254,23 +374,6 @@ fn ellipse_normal(e: &Ellipse, x: f64, y: f64) -> (f64, f64) {
         (gx / n, gy / n)
     } else {
         (0.0, 0.0)
-    }
-}
-
-/// Hysteresis: adds to `inside` every pixel 8-connected to it through pixels where `keep` holds.
-fn grow(inside: &mut [bool], w: usize, h: usize, keep: impl Fn(usize) -> bool) {
-    let mut stack: Vec<usize> = (0..inside.len()).filter(|&k| inside[k]).collect();
-    while let Some(k) = stack.pop() {
-        let (x, y) = (k % w, k / w);
-        for ny in y.saturating_sub(1)..(y + 2).min(h) {
-            for nx in x.saturating_sub(1)..(x + 2).min(w) {
-                let n = ny * w + nx;
-                if !inside[n] && keep(n) {
-                    inside[n] = true;
-                    stack.push(n);
-                }
-            }
-        }
     }
 }
 
@@ -502,6 +605,80 @@ fn solve_spd(mut a: [[f64; 3]; 3], mut b: [f64; 3]) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lighting::Lighting;
+    use crate::sphere::lambert_sphere;
+
+    #[test]
+    fn terminator_gap_of_a_sphere() {
+        let r = 150.0;
+        // At the anti-Sun point the gap is R (1 − cos α); at the cusps 0.
+        for phase in [3.0f64, 30.0, 60.0] {
+            let want = r * (1.0 - phase.to_radians().cos());
+            assert!((terminator_gap(-1.0, phase, r) - want).abs() < 1e-9);
+            assert!(terminator_gap(0.0, phase, r).abs() < 1e-9);
+        }
+        // Beyond 90° the crescent is R (1 − |cos α|) wide at the sub-solar limb point.
+        assert!((terminator_gap(1.0, 150.0, r) - r * (1.0 - 0.75f64.sqrt())).abs() < 1e-9);
+    }
+
+    #[test]
+    fn usable_limb_at_0_3_30_and_90_degrees() {
+        let r = 150.0; // 3°: R (1 − cos α) = 0.21 px; 30°: 20 px
+        let cosines: Vec<f64> = (0..=40).map(|k| -1.0 + k as f64 / 20.0).collect();
+        let kept = |phase: f64| -> Vec<f64> {
+            cosines
+                .iter()
+                .copied()
+                .filter(|&c| usable_limb(c, phase, r))
+                .collect()
+        };
+        // 0° and 3°: the whole outline (the terminator is within a pixel of the limb).
+        assert_eq!(kept(0.0).len(), cosines.len());
+        assert_eq!(kept(3.0).len(), cosines.len());
+        // ... but not when the body is large enough for the gap to exceed a pixel.
+        assert!(!usable_limb(-1.0, 3.0, 1000.0));
+        // 30°: the lit limb and the cusps, where the gap is under a pixel (|cos θ| < 0.2).
+        for &c in &cosines {
+            let expect = c >= MIN_SUN_COS || terminator_gap(c, 30.0, r) <= 1.0;
+            assert_eq!(usable_limb(c, 30.0, r), expect, "{c}");
+        }
+        assert!(usable_limb(-0.15, 30.0, r) && !usable_limb(-0.3, 30.0, r));
+        assert!(!usable_limb(-1.0, 30.0, r) && usable_limb(1.0, 30.0, r));
+        // 90°: the lit limb within 80° of the Sun only.
+        assert_eq!(
+            kept(90.0),
+            cosines
+                .iter()
+                .copied()
+                .filter(|&c| c >= MIN_SUN_COS)
+                .collect::<Vec<_>>()
+        );
+        // 150°, R = 100: the crescent near the cusps is thinner than a pixel.
+        assert!(usable_limb(1.0, 150.0, 100.0) && !usable_limb(0.2, 150.0, 100.0));
+    }
+
+    #[test]
+    fn limb_points_cover_the_outline_the_phase_allows() {
+        // A sphere of radius 100 px with the Sun toward +u: the fraction of points on the
+        // anti-Sun half (normal toward −u).
+        let (cu, cv, r) = (128.3, 127.6, 100.0);
+        let anti_sun = |phase: f64| {
+            let lighting = Lighting::new(phase, 0.0);
+            let img = lambert_sphere(256, 256, cu, cv, r, &lighting, 4);
+            let ctx = Context {
+                lighting: Some(lighting),
+                ..Context::default()
+            };
+            let pts = Ef::default().limb_points(&img, &ctx).unwrap();
+            pts.iter().filter(|p| p.x < cu - 1.0).count() as f64 / pts.len() as f64
+        };
+        let (p0, p3, p30, p90) = (anti_sun(0.0), anti_sun(3.0), anti_sun(30.0), anti_sun(90.0));
+        println!(
+            "anti-Sun share of limb points: 0° {p0:.2}, 3° {p3:.2}, 30° {p30:.2}, 90° {p90:.2}"
+        );
+        assert!(p0 > 0.4 && p3 > 0.4, "{p0} {p3}");
+        assert!(p30 < 0.2 && p90 < 0.02, "{p30} {p90}");
+    }
 
     /// Pixel means of the limb profile `a + b·sqrt(e − x)` by fine sampling.
     fn profile(a: f64, b: f64, e: f64) -> [f64; PROFILE] {

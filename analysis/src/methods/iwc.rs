@@ -1,29 +1,44 @@
-//! IWC, intensity-weighted centroiding: the centre of brightness with weights `I²`.
+//! IWC, intensity-weighted centroiding: the centre of brightness with weights
+//! `max(0, I − b)²`; the background `b` as for CoB ([`super::cob::Background`]: measured over
+//! the body by default, `iwc-raw` for the raw frame).
 
-use super::cob::weighted_centroid;
+use super::cob::{Background, weighted_centroid};
 use super::{Context, Estimate, Method};
-use crate::error::Result;
+use crate::error::Refusal;
 use crate::image_io::Image;
 
-/// Intensity-weighted centroid, optionally above a background threshold.
+/// Intensity-weighted centroid.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Iwc {
-    background: Option<f32>,
+    background: Background,
 }
 
 impl Iwc {
-    /// `background`: subtracted from every pixel (negative results count as 0); none by default.
+    /// `background`: a fixed level subtracted from every pixel (negative results count as 0);
+    /// `None` measures it from the image and weights the body's pixels only (the default).
     pub fn new(background: Option<f32>) -> Self {
-        Self { background }
+        Self {
+            background: background.into(),
+        }
+    }
+
+    /// The raw form (`iwc-raw`): weights `I²` over the whole frame, nothing subtracted.
+    pub fn raw() -> Self {
+        Self {
+            background: Background::Raw,
+        }
     }
 }
 
 impl Method for Iwc {
     fn name(&self) -> &'static str {
-        "iwc"
+        match self.background {
+            Background::Raw => "iwc-raw",
+            _ => "iwc",
+        }
     }
 
-    fn estimate(&self, image: &Image, _ctx: &Context) -> Result<Estimate> {
+    fn estimate(&self, image: &Image, _ctx: &Context) -> Result<Estimate, Refusal> {
         weighted_centroid(image, self.background, 2)
     }
 }

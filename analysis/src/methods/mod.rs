@@ -1,10 +1,25 @@
-//! The centroiding methods. Each is one file behind the [`Method`] trait, plus one line in
+//! The centroiding methods. Each is one file behind the [`Method`] trait, plus entries in
 //! [`REGISTRY`].
+//!
+//! The registry marks each entry as the paper's form of the method or as this project's variant
+//! ([`Entry::paper`]), so that study reports can label them:
+//!
+//! | name           | form    | what                                                            |
+//! |----------------|---------|-----------------------------------------------------------------|
+//! | `cob`          | paper   | centre of brightness, measured background removed               |
+//! | `cob-raw`      | variant | centre of brightness of the raw frame                           |
+//! | `iwc`          | paper   | intensity-weighted centroid, measured background removed        |
+//! | `iwc-raw`      | variant | intensity-weighted centroid of the raw frame                    |
+//! | `cls`          | variant | correlation with Lambertian spheres, grey level                 |
+//! | `cls-bin`      | paper   | correlation with Lambertian spheres, both images binarised      |
+//! | `ef`           | paper   | ellipse fit, geometric (orthogonal distances), all limb points  |
+//! | `ef-algebraic` | variant | ellipse fit, Halíř–Flusser algebraic only, all limb points      |
+//! | `ef-trim`      | variant | algebraic ellipse fit, points beyond 3 robust σ trimmed         |
 //!
 //! Every method is cheap to construct, `Send + Sync`, and may be called from many threads at once
 //! (CLS keeps its template spectra in a shared cache).
 
-use crate::error::{AnalysisError, Result};
+use crate::error::{AnalysisError, Refusal, Result};
 use crate::image_io::Image;
 use crate::lighting::Lighting;
 
@@ -31,6 +46,10 @@ pub struct Estimate {
     pub v: f64,
     /// Apparent radius of the body in pixels (CLS, EF).
     pub radius_px: Option<f64>,
+    /// The background level subtracted from the pixels before weighting them (CoB, IWC), in the
+    /// image's units; `None` when nothing was subtracted (the raw forms, and methods that do not
+    /// weight pixels).
+    pub background: Option<f64>,
 }
 
 impl Estimate {
@@ -52,57 +71,125 @@ pub trait Method: Send + Sync {
     /// The short name used on the command line and in results (`cob`, `iwc`, ...).
     fn name(&self) -> &'static str;
     /// The body's centre (and radius, where the method measures one), or the reason there is none.
-    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate>;
+    fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate, Refusal>;
 }
 
 /// Options shared by the constructors in the registry.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Options {
-    /// Background threshold subtracted before CoB/IWC weighting (none by default).
+    /// A fixed background level for `cob` and `iwc`, in place of the one they measure: it is
+    /// subtracted from every pixel of the frame, negative results counting as 0. The raw forms
+    /// (`cob-raw`, `iwc-raw`) ignore it.
     pub background: Option<f32>,
 }
 
 type Constructor = fn(&Options) -> Box<dyn Method>;
 
-/// Every method, by name, with a one-line description.
-pub const REGISTRY: &[(&str, &str, Constructor)] = &[
-    ("cob", "centre of brightness (weights I)", |o| {
-        Box::new(cob::Cob::new(o.background))
-    }),
-    ("iwc", "intensity-weighted centroid (weights I²)", |o| {
-        Box::new(iwc::Iwc::new(o.background))
-    }),
-    (
-        "cls",
-        "correlation with Lambertian spheres, grey level",
-        |_| Box::new(cls::Cls::new(cls::Mode::Grey)),
-    ),
-    (
-        "cls-bin",
-        "correlation with Lambertian spheres, binarised",
-        |_| Box::new(cls::Cls::new(cls::Mode::Binary)),
-    ),
-    ("ef", "least-squares ellipse fit to the lit limb", |_| {
-        Box::new(ef::Ef::default())
-    }),
+/// One method of the registry.
+#[derive(Clone, Copy)]
+pub struct Entry {
+    /// The name used on the command line and in results.
+    pub name: &'static str,
+    /// One line on what it does.
+    pub description: &'static str,
+    /// `true` for the paper's form of the method, `false` for this project's variant.
+    pub paper: bool,
+    /// Builds it.
+    pub make: Constructor,
+}
+
+impl Entry {
+    /// `"paper"` or `"variant"`, for reports.
+    pub fn form(&self) -> &'static str {
+        if self.paper { "paper" } else { "variant" }
+    }
+}
+
+impl std::fmt::Debug for Entry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Entry")
+            .field("name", &self.name)
+            .field("description", &self.description)
+            .field("paper", &self.paper)
+            .finish()
+    }
+}
+
+/// Every method, by name, with a one-line description and its form (paper or variant).
+pub const REGISTRY: &[Entry] = &[
+    Entry {
+        name: "cob",
+        description: "centre of brightness (weights I − background over the body)",
+        paper: true,
+        make: |o| Box::new(cob::Cob::new(o.background)),
+    },
+    Entry {
+        name: "cob-raw",
+        description: "centre of brightness of the raw frame (weights I everywhere)",
+        paper: false,
+        make: |_| Box::new(cob::Cob::raw()),
+    },
+    Entry {
+        name: "iwc",
+        description: "intensity-weighted centroid (weights (I − background)² over the body)",
+        paper: true,
+        make: |o| Box::new(iwc::Iwc::new(o.background)),
+    },
+    Entry {
+        name: "iwc-raw",
+        description: "intensity-weighted centroid of the raw frame (weights I² everywhere)",
+        paper: false,
+        make: |_| Box::new(iwc::Iwc::raw()),
+    },
+    Entry {
+        name: "cls",
+        description: "correlation with Lambertian spheres, grey level",
+        paper: false,
+        make: |_| Box::new(cls::Cls::new(cls::Mode::Grey)),
+    },
+    Entry {
+        name: "cls-bin",
+        description: "correlation with Lambertian spheres, image and templates binarised",
+        paper: true,
+        make: |_| Box::new(cls::Cls::new(cls::Mode::Binary)),
+    },
+    Entry {
+        name: "ef",
+        description: "ellipse fit to the usable limb, geometric (orthogonal distances), all points",
+        paper: true,
+        make: |_| Box::new(ef::Ef::new(ef::Fit::Geometric)),
+    },
+    Entry {
+        name: "ef-algebraic",
+        description: "ellipse fit to the usable limb, Halíř–Flusser algebraic fit only",
+        paper: false,
+        make: |_| Box::new(ef::Ef::new(ef::Fit::Algebraic)),
+    },
+    Entry {
+        name: "ef-trim",
+        description: "algebraic ellipse fit, refitted without points beyond 3 robust σ",
+        paper: false,
+        make: |_| Box::new(ef::Ef::new(ef::Fit::Trimmed)),
+    },
 ];
 
 /// The methods `analyze` runs when none are named.
 pub const DEFAULT_METHODS: &[&str] = &["cob", "iwc", "cls", "ef"];
 
+/// The registry entry called `name`.
+pub fn entry(name: &str) -> Option<&'static Entry> {
+    REGISTRY.iter().find(|e| e.name == name)
+}
+
 /// Builds the method called `name`.
 pub fn by_name(name: &str, options: &Options) -> Result<Box<dyn Method>> {
-    REGISTRY
-        .iter()
-        .find(|(n, _, _)| *n == name)
-        .map(|(_, _, make)| make(options))
-        .ok_or_else(|| {
-            let known: Vec<&str> = REGISTRY.iter().map(|(n, _, _)| *n).collect();
-            AnalysisError::Invalid(format!(
-                "unknown method {name:?} (known: {})",
-                known.join(", ")
-            ))
-        })
+    entry(name).map(|e| (e.make)(options)).ok_or_else(|| {
+        let known: Vec<&str> = REGISTRY.iter().map(|e| e.name).collect();
+        AnalysisError::Invalid(format!(
+            "unknown method {name:?} (known: {})",
+            known.join(", ")
+        ))
+    })
 }
 
 #[cfg(test)]
@@ -111,9 +198,15 @@ mod tests {
 
     #[test]
     fn registry_names_match() {
-        for (name, _, make) in REGISTRY {
-            assert_eq!(make(&Options::default()).name(), *name);
+        for e in REGISTRY {
+            assert_eq!((e.make)(&Options::default()).name(), e.name);
         }
+        let paper: Vec<&str> = REGISTRY
+            .iter()
+            .filter(|e| e.paper)
+            .map(|e| e.name)
+            .collect();
+        assert_eq!(paper, ["cob", "iwc", "cls-bin", "ef"]);
         for name in DEFAULT_METHODS {
             assert!(by_name(name, &Options::default()).is_ok());
         }
@@ -126,6 +219,7 @@ mod tests {
             u: 0.0,
             v: 0.0,
             radius_px: Some(100.0),
+            background: None,
         };
         let ctx = Context {
             lighting: None,
