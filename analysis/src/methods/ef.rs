@@ -19,21 +19,20 @@
 //!    `g(θ) = R·(1 − |cos α| / sqrt(c² + cos²α·(1 − c²)))`,
 //!
 //!    on the anti-Sun side (`c < 0`) for `α < 90°`, on the Sun side for `α > 90°`; at most
-//!    `R·(1 − cos α)`, at the anti-Sun point. A point is kept when
-//!    * it faces the Sun (`c ≥ cos 80°`: the lit limb is the outline there), unless `α > 90°`
-//!      and the lit crescent behind it is thinner than a pixel (`g(θ) < 1 px`), where the edge
-//!      is the terminator's as much as the limb's; or
-//!    * `α < 90°` and the terminator lies within a pixel of the limb (`g(θ) ≤ 1 px`): the
-//!      outline found there, the terminator's, is within a pixel of the limb.
+//!    `R·(1 − cos α)`, at the anti-Sun point. So
+//!    * when `α < 90°` and `R·(1 − cos α) ≤ 1 px` (a small phase, or a small body) the
+//!      terminator lies within a pixel of the limb all round: every outline point is kept;
+//!    * otherwise only the lit limb is: the points whose normal faces the Sun (`c ≥ cos 80°`),
+//!      and beyond 90° only where the lit crescent behind them is at least a pixel wide
+//!      (`g(θ) ≥ 1 px`; where it is thinner the edge is the terminator's as much as the limb's).
 //!
-//!    So when `R·(1 − cos α) ≤ 1 px` (a small phase, or a small body) the whole outline is kept;
-//!    at larger phases the anti-Sun side is dropped but for the cusps. `R` is half the outline's
-//!    extent across the Sun's image direction (the lit part of a body always spans it). The
-//!    rule is applied twice: with `θ` the angle of the point's edge normal, then (when it drops
-//!    anything) with `θ` the direction of the point from a preliminary centre, the trimmed
-//!    algebraic fit of the first selection: edge normals on the soft, noisy terminator point
-//!    anywhere, and the terminator's points would otherwise reach the fit. Without the lighting
-//!    every point is kept.
+//!    (Keeping the anti-Sun cusps too, where `g(θ) ≤ 1 px` at any phase, lets terminator points
+//!    with noisy normals in at the ends of the arc, where they have the most leverage.)
+//!    `R` is half the outline's extent across the Sun's image direction (the lit part of a body
+//!    always spans it), and `θ` the angle of the point's edge normal. In a noisy image a point
+//!    is used only where the edge gradient (Sobel) exceeds [`MIN_GRADIENT_SIGMA`] times its
+//!    noise (`sqrt(12)·σ`): on the soft terminator the gradient is below the noise and its
+//!    normals point anywhere. Without the lighting every point is kept.
 //! 4. Fit ([`Fit`]): the Halíř–Flusser direct least-squares (algebraic) fit, then, by default,
 //!    its geometric refinement (orthogonal point-to-ellipse distances by Levenberg–Marquardt,
 //!    [`refine_geometric`]) to all the limb points: the paper's eq. 5. Each point is then re-placed
@@ -53,6 +52,9 @@ use crate::segment::{BBox, detect, grow, label_components, otsu_threshold};
 
 /// Cosine of the widest angle between a kept limb point's outward normal and the Sun direction.
 const MIN_SUN_COS: f64 = 0.17; // 80°
+/// Least Sobel gradient of a usable edge, in standard deviations of the gradient's noise
+/// (`sqrt(12)·σ` for pixel noise `σ`).
+pub const MIN_GRADIENT_SIGMA: f64 = 3.0;
 /// Fewest limb points a fit is attempted with.
 const MIN_POINTS: usize = 12;
 
@@ -213,6 +215,7 @@ impl Ef {
         } else {
             bg + 0.5 * (t - bg)
         };
+        let min_gradient = MIN_GRADIENT_SIGMA * 12f64.sqrt() * det.stats.noise_sigma as f64;
         let (rw, rh) = (region.width(), region.height());
         let at = |x: usize, y: usize| image.get(region.x0 + x, region.y0 + y);
 
@@ -239,7 +242,14 @@ impl Ef {
                     if !outside[qy * rw + qx] {
                         continue;
                     }
-                    if let Some(p) = edge_point(image, &region, x, y, dx, dy, t, faint, bg) {
+                    if let Some(p) = edge_point(
+                        image,
+                        &region,
+                        (x, y),
+                        (dx, dy),
+                        (t, faint, bg),
+                        min_gradient,
+                    ) {
                         points.push(p);
                     }
                 }
@@ -256,17 +266,6 @@ impl Ef {
                 });
             let radius = 0.5 * (hi - lo).max(0.0);
             points.retain(|p| usable_limb(p.nx * sx + p.ny * sy, l.phase_deg, radius));
-            // Edge normals are unreliable on the soft, noisy terminator: where the rule drops
-            // anything, a point must also be usable by its direction from a preliminary centre
-            // (the trimmed algebraic fit, used for nothing else).
-            if !usable_limb(-1.0, l.phase_deg, radius) && points.len() >= MIN_POINTS {
-                let (centre, _) = fit_trimmed(points.clone(), [sx, sy])?;
-                points.retain(|p| {
-                    let (dx, dy) = (p.x - centre.cx, p.y - centre.cy);
-                    let d = dx.hypot(dy);
-                    d > 0.0 && usable_limb((dx * sx + dy * sy) / d, l.phase_deg, radius)
-                });
-            }
         }
         if points.len() < MIN_POINTS {
             return Err(Refusal::NoLimb);
@@ -290,16 +289,15 @@ pub fn terminator_gap(cos_sun: f64, phase_deg: f64, radius_px: f64) -> f64 {
 }
 
 /// Whether an outline point whose outward normal has cosine `cos_sun` with the Sun's image
-/// direction lies within a pixel of the limb of a sphere of apparent radius `radius_px` at
-/// phase `phase_deg` (the rule of the module doc, step 3).
+/// direction is usable for a body of apparent radius `radius_px` at phase `phase_deg`: within a
+/// pixel of the limb by the rule of the module doc, step 3.
 pub fn usable_limb(cos_sun: f64, phase_deg: f64, radius_px: f64) -> bool {
-    let gap = terminator_gap(cos_sun, phase_deg, radius_px);
-    if cos_sun >= MIN_SUN_COS {
-        // The lit limb, unless the crescent behind it is thinner than a pixel.
-        phase_deg <= 90.0 || gap >= TERMINATOR_TOLERANCE_PX
-    } else {
-        phase_deg < 90.0 && gap <= TERMINATOR_TOLERANCE_PX
+    let phase = phase_deg.abs();
+    if phase < 90.0 && radius_px * (1.0 - phase.to_radians().cos()) <= TERMINATOR_TOLERANCE_PX {
+        return true; // the terminator is within a pixel of the limb all round
     }
+    cos_sun >= MIN_SUN_COS
+        && (phase <= 90.0 || terminator_gap(cos_sun, phase, radius_px) >= TERMINATOR_TOLERANCE_PX)
 }
 
 /// Fits an ellipse, then drops points farther from it than 3 robust standard deviations of the
@@ -411,18 +409,16 @@ fn flood_outside(inside: &[bool], w: usize, h: usize) -> Vec<bool> {
     out
 }
 
-/// The edge met stepping from body pixel `(x, y)` (region coordinates) along `(dx, dy)`.
-#[allow(clippy::too_many_arguments)]
+/// The edge met stepping from body pixel `(x, y)` (region coordinates) along `(dx, dy)`, given
+/// the bright, faint and background levels; none where the edge's Sobel gradient is below
+/// `min_gradient`.
 fn edge_point(
     image: &Image,
     region: &BBox,
-    x: usize,
-    y: usize,
-    dx: isize,
-    dy: isize,
-    bright: f32,
-    faint: f32,
-    bg: f32,
+    (x, y): (usize, usize),
+    (dx, dy): (isize, isize),
+    (bright, faint, bg): (f32, f32, f32),
+    min_gradient: f64,
 ) -> Option<EdgePoint> {
     let (ax, ay) = ((region.x0 + x) as isize, (region.y0 + y) as isize);
     let value = |k: isize| -> Option<f32> {
@@ -452,7 +448,7 @@ fn edge_point(
     let gx = g(1, -1) + 2.0 * g(1, 0) + g(1, 1) - g(-1, -1) - 2.0 * g(-1, 0) - g(-1, 1);
     let gy = g(-1, 1) + 2.0 * g(0, 1) + g(1, 1) - g(-1, -1) - 2.0 * g(0, -1) - g(1, -1);
     let norm = gx.hypot(gy);
-    if norm <= 0.0 {
+    if norm <= 0.0 || norm < min_gradient {
         return None;
     }
     let (nx, ny) = (-gx / norm, -gy / norm);
@@ -625,36 +621,32 @@ mod tests {
     fn usable_limb_at_0_3_30_and_90_degrees() {
         let r = 150.0; // 3°: R (1 − cos α) = 0.21 px; 30°: 20 px
         let cosines: Vec<f64> = (0..=40).map(|k| -1.0 + k as f64 / 20.0).collect();
-        let kept = |phase: f64| -> Vec<f64> {
+        let kept = |phase: f64, r: f64| -> Vec<f64> {
             cosines
                 .iter()
                 .copied()
                 .filter(|&c| usable_limb(c, phase, r))
                 .collect()
         };
-        // 0° and 3°: the whole outline (the terminator is within a pixel of the limb).
-        assert_eq!(kept(0.0).len(), cosines.len());
-        assert_eq!(kept(3.0).len(), cosines.len());
-        // ... but not when the body is large enough for the gap to exceed a pixel.
-        assert!(!usable_limb(-1.0, 3.0, 1000.0));
-        // 30°: the lit limb and the cusps, where the gap is under a pixel (|cos θ| < 0.2).
-        for &c in &cosines {
-            let expect = c >= MIN_SUN_COS || terminator_gap(c, 30.0, r) <= 1.0;
-            assert_eq!(usable_limb(c, 30.0, r), expect, "{c}");
-        }
-        assert!(usable_limb(-0.15, 30.0, r) && !usable_limb(-0.3, 30.0, r));
-        assert!(!usable_limb(-1.0, 30.0, r) && usable_limb(1.0, 30.0, r));
-        // 90°: the lit limb within 80° of the Sun only.
-        assert_eq!(
-            kept(90.0),
-            cosines
-                .iter()
-                .copied()
-                .filter(|&c| c >= MIN_SUN_COS)
-                .collect::<Vec<_>>()
-        );
+        let lit: Vec<f64> = cosines
+            .iter()
+            .copied()
+            .filter(|&c| c >= MIN_SUN_COS)
+            .collect();
+        // 0° and 3°: the whole outline (the terminator is within a pixel of the limb) ...
+        assert_eq!(kept(0.0, r), cosines);
+        assert_eq!(kept(3.0, r), cosines);
+        // ... unless the body is large enough for the gap to exceed a pixel (R > 730 px).
+        assert_eq!(kept(3.0, 1000.0), lit);
+        // 30°: the terminator lies up to 20 px inside: the lit limb only; a 7-px body keeps all.
+        assert_eq!(kept(30.0, r), lit);
+        assert_eq!(kept(30.0, 7.0), cosines);
+        // 90°: the lit limb within 80° of the Sun, whatever the size.
+        assert_eq!(kept(90.0, r), lit);
+        assert_eq!(kept(90.0, 1.0), lit);
         // 150°, R = 100: the crescent near the cusps is thinner than a pixel.
         assert!(usable_limb(1.0, 150.0, 100.0) && !usable_limb(0.2, 150.0, 100.0));
+        assert!(!usable_limb(-1.0, 150.0, 100.0));
     }
 
     #[test]
@@ -677,7 +669,7 @@ mod tests {
             "anti-Sun share of limb points: 0° {p0:.2}, 3° {p3:.2}, 30° {p30:.2}, 90° {p90:.2}"
         );
         assert!(p0 > 0.4 && p3 > 0.4, "{p0} {p3}");
-        assert!(p30 < 0.2 && p90 < 0.02, "{p30} {p90}");
+        assert!(p30 < 0.02 && p90 < 0.02, "{p30} {p90}");
     }
 
     /// Pixel means of the limb profile `a + b·sqrt(e − x)` by fine sampling.
