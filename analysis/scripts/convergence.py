@@ -17,8 +17,8 @@ import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenes" / "studies" / "paper.toml"
-REFERENCE = (512, 3)
-CANDIDATES = [(4, 1), (8, 1), (16, 1), (32, 1), (16, 3), (32, 3)]
+REFERENCE = (512, 1)
+CANDIDATES = [(4, 1), (8, 1), (16, 1), (32, 1), (16, 3)]
 
 
 def spec_for(spp, bounces, out):
@@ -43,7 +43,7 @@ def cee(path):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(ROOT / "out" / "convergence"))
-    ap.add_argument("--only", default="1-5-5,5-9-9,9-5-5")
+    ap.add_argument("--only", default="1-5-5,9-5-5")
     ap.add_argument("--study", default=str(ROOT / "target" / "release" / "study"))
     args = ap.parse_args()
     out = pathlib.Path(args.out)
@@ -73,7 +73,7 @@ def main():
     ref = results[REFERENCE]
     methods = sorted({k[2] for k in ref})
     print()
-    print(f"largest |CEE - CEE(512 spp, 3 bounces)| over {len({k[:2] for k in ref})} images, px")
+    print(f"largest |CEE - CEE(512 spp, 1 bounce)| over {len({k[:2] for k in ref})} images, px")
     print("| spp | bounces | s/image | " + " | ".join(methods) + " |")
     print("|---" * (3 + len(methods)) + "|")
     for spp, bounces in CANDIDATES + [REFERENCE]:
@@ -89,6 +89,11 @@ def main():
             cells.append(f"{max(d):.4f}" + (f" ({refused} refusal changes)" if refused else ""))
         s = results[(spp, bounces, "s")]
         print(f"| {spp} | {bounces} | {s:.1f} | " + " | ".join(cells) + " |")
+    # Interreflection: the same samples with and without the bounces.
+    a, b = results[(16, 3)], results[(16, 1)]
+    for m in methods:
+        d = [abs(a[k] - b[k]) for k in b if k[2] == m and a.get(k) is not None and b[k] is not None]
+        print(f"bounces: {m}: largest |CEE(16 spp, 3) - CEE(16 spp, 1)| = {max(d):.4f} px")
     return 0
 
 

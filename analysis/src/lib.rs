@@ -20,7 +20,7 @@ pub mod sphere;
 pub mod study;
 pub mod synthetic;
 
-pub use error::{AnalysisError, Result};
+pub use error::{AnalysisError, Refusal, Result};
 pub use image_io::{Image, read_image};
 pub use lighting::Lighting;
 pub use methods::{Context, Estimate, Method};

@@ -4,13 +4,13 @@
 
 use std::path::{Path, PathBuf};
 
+use analysis::study::StudySpec;
 use analysis::study::cube::layout::ModelKind;
 use analysis::study::cube::morph::{MorphOptions, Target, morph};
 use analysis::study::cube::{
     BuildOptions, CubeReport, CubeSpec, LineSpec, RecordKind, build_cube, normalise, plan,
     standard_lines,
 };
-use analysis::study::StudySpec;
 use renderer::geometry::TriMesh;
 use renderer::geometry::refine;
 
@@ -38,7 +38,11 @@ fn shapes_dir() -> Option<PathBuf> {
         }
         None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/shapes"),
     };
-    assert!(dir.join("eros.obj").is_file(), "no shape models in {}", dir.display());
+    assert!(
+        dir.join("eros.obj").is_file(),
+        "no shape models in {}",
+        dir.display()
+    );
     Some(dir)
 }
 
@@ -145,7 +149,10 @@ fn bad_specs_are_rejected_with_the_key() {
     let e = StudySpec::parse(&w, Path::new("w.toml"))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("falls between coordinates") && e.contains("cube.lines"), "{e}");
+    assert!(
+        e.contains("falls between coordinates") && e.contains("cube.lines"),
+        "{e}"
+    );
 }
 
 /// A cube of three bases and one line, on a few small meshes.

@@ -188,12 +188,15 @@ fn quick_study_is_complete_consistent_and_resumes() {
     let again = run_study(&spec, &spec_path, &opts, &|_| {}).unwrap();
     assert_eq!((again.rendered, again.estimated), (0, 0));
 
-    // A changed spec redoes exactly what it changes: a method dropped costs nothing, a method
-    // added costs only its estimates, and fewer samples re-render every image.
+    // A changed spec redoes exactly what it changes: a method dropped (and added back) costs
+    // nothing, and fewer samples re-render (and re-estimate) exactly the images they concern.
     let mut fewer = spec.clone();
     fewer.methods.run.retain(|m| m != "cls");
     let o = run_study(&fewer, &spec_path, &opts, &|_| {}).unwrap();
-    assert_eq!((o.rendered, o.estimated, o.rows), (0, 0, images * 4));
+    assert_eq!(
+        (o.rendered, o.estimated, o.rows),
+        (0, 0, images * (spec.methods.run.len() - 1))
+    );
     let o = run_study(&spec, &spec_path, &opts, &|_| {}).unwrap();
     assert_eq!((o.rendered, o.estimated), (0, 0), "cached estimates reused");
     let mut one_view = spec.clone();

@@ -49,9 +49,10 @@ impl MethodSet {
 }
 
 /// Whether the method `name` is the paper's form (CoB, IWC, the binarised CLS of its Fig. 1b,
-/// and the geometric ellipse fit) or one of this project's variants.
+/// and the geometric ellipse fit on all limb points) or one of this project's variants, as the
+/// method registry labels it.
 pub fn is_paper_form(name: &str) -> bool {
-    matches!(name, "cob" | "iwc" | "cls-bin" | "ef")
+    methods::entry(name).is_some_and(|e| e.paper)
 }
 
 /// Runs every method of `set` on the image of `job` in `renders` (its PNG and sidecar), reusing
@@ -150,12 +151,19 @@ pub fn analyse(
             row
         })
         .collect();
+    // Keep the cached rows of methods this run does not use, for a later run that does.
+    let mut kept = rows.clone();
+    kept.extend(
+        cached
+            .into_iter()
+            .filter(|c| !names.contains(&c.method.as_str())),
+    );
     write_json(
         &cache_path,
         &Cached {
             render_key: job.render_key.clone(),
             methods_version: METHODS_VERSION,
-            rows: rows.clone(),
+            rows: kept,
         },
     )?;
     Ok((rows, computed))

@@ -16,7 +16,6 @@ use super::run::StudyResults;
 use super::table::{Row, write_text};
 use super::view::View;
 use crate::error::Result;
-use crate::methods::REGISTRY;
 
 /// A block of the report.
 enum Block {
@@ -40,10 +39,7 @@ fn coords(c: [u8; 3]) -> String {
 }
 
 fn label(method: &str) -> String {
-    let what = REGISTRY
-        .iter()
-        .find(|(n, _, _)| *n == method)
-        .map_or("", |(_, d, _)| *d);
+    let what = crate::methods::entry(method).map_or("", |e| e.description);
     let form = if is_paper_form(method) {
         "paper's form"
     } else {
