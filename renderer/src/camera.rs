@@ -104,19 +104,54 @@ impl Camera {
     }
 }
 
-/// Sun direction from phase and azimuth (CONVENTIONS §2):
-/// `s = cos α·(−z) + sin α·(cos az·x − sin az·y)`.
-pub fn sun_from_phase_azimuth(camera: &Camera, phase_deg: f64, azimuth_deg: f64) -> DVec3 {
-    let (a, az) = (phase_deg.to_radians(), azimuth_deg.to_radians());
-    (a.cos() * -camera.z + a.sin() * (az.cos() * camera.x - az.sin() * camera.y)).normalize()
+impl Camera {
+    /// The frame of the line of sight to `com` (CONVENTIONS §2 measures phase and azimuth at
+    /// the centre of mass): `z'` = the unit vector from the camera to `com`, and `x'`, `y'` the
+    /// camera's `x`, `y` carried to `z'` by the minimal rotation (about `z × z'`), so that on
+    /// the image near `com` they still point along +u and +v. On the boresight this is the
+    /// camera frame. A `com` exactly behind the camera takes the half turn about `y`.
+    pub fn line_of_sight_frame(&self, com: DVec3) -> [DVec3; 3] {
+        let d = com - self.position;
+        if d.length() < 1e-300 {
+            return [self.x, self.y, self.z];
+        }
+        let zp = d.normalize();
+        let c = self.z.dot(zp);
+        if c <= -1.0 + 1e-12 {
+            return [-self.x, self.y, zp];
+        }
+        // Rodrigues for the rotation taking z to z': R a = a c + v × a + v (v·a)/(1 + c).
+        let v = self.z.cross(zp);
+        let rot = |a: DVec3| a * c + v.cross(a) + v * (v.dot(a) / (1.0 + c));
+        [rot(self.x).normalize(), rot(self.y).normalize(), zp]
+    }
 }
 
-/// Phase angle (degrees) between the directions from `com` to the Sun and to the camera, and
-/// the Sun's image azimuth (degrees in [0, 360), from +u toward image up).
+/// Sun direction from phase and azimuth at the centre of mass (CONVENTIONS §2):
+/// `s = cos α·(−z') + sin α·(cos az·x' − sin az·y')` in the line-of-sight frame of
+/// [`Camera::line_of_sight_frame`]. So `α` is exactly the angle at `com` between the Sun and
+/// the camera, and `az` is measured from image +u toward image up at `com`'s image, wherever
+/// `com` lies in the field (on the boresight, `x'`, `y'`, `z'` are the camera's axes).
+pub fn sun_from_phase_azimuth(
+    camera: &Camera,
+    com: DVec3,
+    phase_deg: f64,
+    azimuth_deg: f64,
+) -> DVec3 {
+    let [x, y, z] = camera.line_of_sight_frame(com);
+    let (a, az) = (phase_deg.to_radians(), azimuth_deg.to_radians());
+    (a.cos() * -z + a.sin() * (az.cos() * x - az.sin() * y)).normalize()
+}
+
+/// Phase angle (degrees, the angle at `com` between the directions to the Sun and to the
+/// camera) and image azimuth (degrees in [0, 360), from +u toward image up) of the unit Sun
+/// direction `sun`, both in the line-of-sight frame of [`Camera::line_of_sight_frame`]: the
+/// inverse of [`sun_from_phase_azimuth`]. At phase 0 or 180° the azimuth is undefined and is
+/// returned as 0.
 pub fn phase_azimuth_of(camera: &Camera, sun: DVec3, com: DVec3) -> (f64, f64) {
-    let to_camera = (camera.position - com).normalize();
-    let phase = sun.dot(to_camera).clamp(-1.0, 1.0).acos().to_degrees();
-    let (a, b) = (sun.dot(camera.x), sun.dot(camera.y));
+    let [x, y, z] = camera.line_of_sight_frame(com);
+    let phase = sun.dot(-z).clamp(-1.0, 1.0).acos().to_degrees();
+    let (a, b) = (sun.dot(x), sun.dot(y));
     let az = if a.hypot(b) < 1e-12 {
         0.0
     } else {
@@ -156,25 +191,87 @@ mod tests {
         assert!((d - (DVec3::new(1.0, 20.0, 1.0)).normalize()).length() < 1e-12);
     }
 
+    /// Camera (0, −20, 0) looking at the origin, and the world point at depth 20 that
+    /// projects to `(u, v)`.
+    fn point_at(c: &Camera, u: f64, v: f64) -> DVec3 {
+        c.position + c.ray_direction(u, v) * (20.0 / c.ray_direction(u, v).dot(c.z))
+    }
+
     #[test]
-    fn phase_and_azimuth_round_trip() {
+    fn phase_and_azimuth_round_trip_on_and_off_the_boresight() {
         let c = cam();
-        for &(a, z) in &[
-            (0.0, 0.0),
-            (30.0, 0.0),
-            (60.0, 90.0),
-            (120.0, 200.0),
-            (150.0, 359.0),
-        ] {
-            let s = sun_from_phase_azimuth(&c, a, z);
-            let (a2, z2) = phase_azimuth_of(&c, s, DVec3::ZERO);
-            assert!((a - a2).abs() < 1e-9, "{a} {a2}");
-            if a > 0.0 {
-                assert!((z - z2).abs() < 1e-9, "{z} {z2}");
+        let coms = [
+            DVec3::ZERO,
+            point_at(&c, 50.0, 384.0),
+            point_at(&c, 3.0, 2.0),
+            point_at(&c, 1020.0, 700.0),
+        ];
+        for com in coms {
+            for &(a, z) in &[
+                (0.0, 0.0),
+                (30.0, 0.0),
+                (60.0, 90.0),
+                (120.0, 200.0),
+                (150.0, 359.0),
+                (179.0, 10.0),
+            ] {
+                let s = sun_from_phase_azimuth(&c, com, a, z);
+                let (a2, z2) = phase_azimuth_of(&c, s, com);
+                assert!((a - a2).abs() < 1e-9, "{a} {a2} at {com}");
+                // The phase is the angle at the centre of mass, whatever the pointing.
+                let to_camera = (c.position - com).normalize();
+                let angle = s.cross(to_camera).length().atan2(s.dot(to_camera));
+                assert!((angle.to_degrees() - a).abs() < 1e-9, "{angle} at {com}");
+                if a > 0.0 {
+                    assert!((z - z2).abs() < 1e-9, "{z} {z2} at {com}");
+                }
             }
         }
         // Azimuth 90° puts the Sun toward image up, i.e. world +z here.
-        assert!(sun_from_phase_azimuth(&c, 90.0, 90.0).z > 0.999);
+        assert!(sun_from_phase_azimuth(&c, DVec3::ZERO, 90.0, 90.0).z > 0.999);
+    }
+
+    #[test]
+    fn phase_zero_points_from_the_centre_of_mass_at_the_camera() {
+        let c = cam();
+        for com in [point_at(&c, 50.0, 384.0), point_at(&c, 0.5, 767.5)] {
+            let s = sun_from_phase_azimuth(&c, com, 0.0, 0.0);
+            let to_camera = (c.position - com).normalize();
+            assert!((s - to_camera).length() < 1e-12, "{s} vs {to_camera}");
+            // Read back, it is phase 0 (not the ~2.3° off-axis angle of the boresight frame).
+            let (a, _) = phase_azimuth_of(&c, to_camera, com);
+            assert!(a < 1e-6, "{a}");
+        }
+    }
+
+    #[test]
+    fn azimuth_keeps_its_image_meaning_off_axis() {
+        // A body at u = 50 on the middle row: the Sun at azimuth 0 lies along +u and at 90°
+        // toward image up, as seen at the body's image.
+        let c = cam();
+        let com = point_at(&c, 50.0, 384.0);
+        let step = |az: f64| {
+            let s = sun_from_phase_azimuth(&c, com, 90.0, az);
+            let p = c.project(com + 0.01 * s).unwrap();
+            let q = c.project(com).unwrap();
+            let (du, dv) = (p[0] - q[0], p[1] - q[1]);
+            let n = du.hypot(dv);
+            (du / n, dv / n)
+        };
+        let (du, dv) = step(0.0);
+        assert!((du - 1.0).abs() < 1e-9 && dv.abs() < 1e-9, "{du} {dv}");
+        let (du, dv) = step(90.0);
+        assert!(du.abs() < 1e-9 && (dv + 1.0).abs() < 1e-9, "{du} {dv}");
+        // In a corner the image directions stay within a fraction of a degree.
+        let com = point_at(&c, 1020.0, 5.0);
+        for az in [0.0f64, 45.0, 90.0, 200.0] {
+            let s = sun_from_phase_azimuth(&c, com, 90.0, az);
+            let p = c.project(com + 0.001 * s).unwrap();
+            let q = c.project(com).unwrap();
+            let got = (-(p[1] - q[1])).atan2(p[0] - q[0]).to_degrees();
+            let err = (got - az + 180.0).rem_euclid(360.0) - 180.0;
+            assert!(err.abs() < 0.5, "azimuth {az}: image direction {got}");
+        }
     }
 
     #[test]

@@ -47,9 +47,14 @@ impl World {
 
     /// As [`World::new`], but with an already loaded mesh for a `mesh` body (avoids reading
     /// the same model again when many views of it are rendered).
+    ///
+    /// The spec is validated first (a scene built in code gets the same checks as a file).
     pub fn with_mesh(spec: SceneSpec, mesh: Option<(TriMesh, MeshReport)>) -> Result<World> {
+        spec.check()?;
         let (body, mesh_report) = match &spec.body.shape {
-            ShapeSpec::Mesh(path) => {
+            ShapeSpec::Mesh(_) => {
+                let path = spec.mesh_path().expect("a mesh body has a mesh path");
+                let path = path.as_path();
                 let (mesh, report) = match mesh {
                     Some(m) => m,
                     None => TriMesh::load_obj(path)?,
@@ -107,21 +112,22 @@ impl World {
                 ),
             });
         }
-        let direction = match spec.sun.direction {
-            SunDirection::World(d) => d,
-            SunDirection::PhaseAzimuth {
-                phase_deg,
-                azimuth_deg,
-            } => sun_from_phase_azimuth(&camera, phase_deg, azimuth_deg),
-        };
-        let (phase_deg, azimuth_deg) = match spec.sun.direction {
-            SunDirection::PhaseAzimuth {
-                phase_deg,
-                azimuth_deg,
-            } if matches!(c.look_at, LookAt::CenterOfMass) => {
-                (phase_deg, azimuth_deg.rem_euclid(360.0))
+        // Phase and azimuth are measured at the centre of mass (camera::sun_from_phase_azimuth):
+        // given, they are recorded as given; from a direction, they are computed.
+        let (direction, phase_deg, azimuth_deg) = match spec.sun.direction {
+            SunDirection::World(d) => {
+                let d = d.normalize();
+                let (phase, azimuth) = phase_azimuth_of(&camera, d, com);
+                (d, phase, azimuth)
             }
-            _ => phase_azimuth_of(&camera, direction, com),
+            SunDirection::PhaseAzimuth {
+                phase_deg,
+                azimuth_deg,
+            } => (
+                sun_from_phase_azimuth(&camera, com, phase_deg, azimuth_deg),
+                phase_deg,
+                azimuth_deg.rem_euclid(360.0),
+            ),
         };
         let sun = Sun {
             direction,

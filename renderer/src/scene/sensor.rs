@@ -1,0 +1,152 @@
+//! The sensor of a scene (`[sensor]`, CONVENTIONS §4): exposure, ADC, noise, blur and the
+//! encoding of the sensor image.
+
+use serde::Serialize;
+
+use super::{Invalid, bad, finite, in_range, int_in, non_negative, positive};
+
+/// Exposure control.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Exposure {
+    /// The brightest radiance pixel maps to `auto_level` of full scale.
+    Auto,
+    /// Electrons collected per unit radiance (W/(m²·sr)).
+    ElectronsPerRadiance(f64),
+}
+
+/// Optical blur applied to radiance before exposure.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum BlurSpec {
+    /// Gaussian PSF of standard deviation `sigma_px`.
+    Gaussian {
+        /// Standard deviation in pixels.
+        sigma_px: f64,
+    },
+    /// Uniform disc (defocus) of radius `radius_px`.
+    Defocus {
+        /// Radius in pixels.
+        radius_px: f64,
+    },
+    /// Linear motion of `length_px` at `angle_deg` (from image +u toward image up).
+    Motion {
+        /// Smear length in pixels.
+        length_px: f64,
+        /// Direction of motion.
+        angle_deg: f64,
+    },
+}
+
+impl BlurSpec {
+    /// Checks the kernel size; on failure returns the key as written in `[sensor.blur]` TOML
+    /// (relative to `[sensor]`) and the problem.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        match *self {
+            BlurSpec::Gaussian { sigma_px } => {
+                in_range("blur.gaussian_sigma_px", sigma_px, 1e-3, 100.0)
+            }
+            BlurSpec::Defocus { radius_px } => {
+                in_range("blur.defocus_radius_px", radius_px, 1e-3, 100.0)
+            }
+            BlurSpec::Motion {
+                length_px,
+                angle_deg,
+            } => {
+                in_range("blur.motion_length_px", length_px, 1e-3, 200.0)?;
+                finite("blur.motion_angle_deg", angle_deg)
+            }
+        }
+    }
+}
+
+/// Sensor noise sources (electrons).
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
+pub struct NoiseSpec {
+    /// Poisson shot noise on the signal.
+    pub shot: bool,
+    /// Gaussian read noise standard deviation.
+    pub read_sigma_e: f64,
+    /// Mean dark-current electrons per pixel per exposure (Poisson).
+    pub dark_current_e: f64,
+}
+
+impl NoiseSpec {
+    /// Checks both levels; on failure returns the key (relative to `[sensor]`) and the problem.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        non_negative("noise.read_sigma_e", self.read_sigma_e)?;
+        non_negative("noise.dark_current_e", self.dark_current_e)
+    }
+}
+
+/// Encoded image format of the sensor image.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ImageFormat {
+    /// Lossless PNG, 8 or 16 bit.
+    Png,
+    /// JPEG (8-bit) at the given quality (1–100), as compressing cameras deliver.
+    Jpeg {
+        /// Quality 1–100.
+        quality: u8,
+    },
+}
+
+/// The sensor model (CONVENTIONS §4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SensorSpec {
+    /// ADC bits (1–16).
+    pub bits: u32,
+    /// Exposure.
+    pub exposure: Exposure,
+    /// Fraction of full scale the brightest pixel reaches with auto exposure.
+    pub auto_level: f64,
+    /// Electrons at full scale; the gain is `full_well_e / (2^bits − 1)` e⁻/DN.
+    pub full_well_e: f64,
+    /// Noise sources.
+    pub noise: NoiseSpec,
+    /// Optical blur, if any.
+    pub blur: Option<BlurSpec>,
+    /// Sensor image encoding.
+    pub format: ImageFormat,
+}
+
+impl Default for SensorSpec {
+    /// An ideal 8-bit PNG sensor: auto exposure to 0.9 of full scale, 20,000 e⁻ full well, no
+    /// noise, no blur.
+    fn default() -> Self {
+        SensorSpec {
+            bits: 8,
+            exposure: Exposure::Auto,
+            auto_level: 0.9,
+            full_well_e: 20_000.0,
+            noise: NoiseSpec::default(),
+            blur: None,
+            format: ImageFormat::Png,
+        }
+    }
+}
+
+impl SensorSpec {
+    /// Checks every value, noise, blur and format included; on failure returns the offending
+    /// key (relative to `[sensor]`) and the problem.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        int_in("bits", self.bits, 1, 16)?;
+        if let Exposure::ElectronsPerRadiance(e) = self.exposure {
+            positive("exposure", e)?;
+        }
+        in_range("auto_level", self.auto_level, 1e-6, 1.0)?;
+        positive("full_well_e", self.full_well_e)?;
+        self.noise.validate()?;
+        if let Some(b) = &self.blur {
+            b.validate()?;
+        }
+        if let ImageFormat::Jpeg { quality } = self.format {
+            if self.bits != 8 {
+                return bad("format", "JPEG output needs `bits = 8`");
+            }
+            int_in("jpeg_quality", quality as u32, 1, 100)?;
+        }
+        Ok(())
+    }
+}
