@@ -51,7 +51,7 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 2)
     a = ap.parse_args()
 
-    sc = load_scene(a.scene)
+    sc = load_scene(a.scene, a.ours_bin)
     if sc.max_bounces != 1 or sc.body.kind == "mesh":
         sys.exit("test_broken: the scene must be a direct-light analytic body")
     tol = tomllib.loads(a.tolerances.read_text())
@@ -60,7 +60,8 @@ def main() -> int:
     ours = a.out / "ours" / f"{sc.name}.exr"
     if not ref.is_file():
         subprocess.run([sys.executable, str(HERE / "mitsuba" / "render.py"), str(a.scene), "--out",
-                        str(ref.parent), "--quiet", "--threads", str(max(2, a.threads))], check=True)
+                        str(ref.parent), "--quiet", "--threads", str(max(2, a.threads)),
+                        "--ours-bin", str(a.ours_bin)], check=True)
     if not ours.is_file():
         subprocess.run([str(a.ours_bin), str(a.scene), "--out", str(ours.parent), "--quiet",
                         "--threads", str(a.threads)], check=True)

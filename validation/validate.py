@@ -11,8 +11,8 @@ For every scene of `validation/scenes/`:
 1. our renderer writes `OUT/ours/NAME.exr` and `NAME.json` (its sidecar);
 2. `mitsuba/render.py` writes `OUT/mitsuba/NAME.exr` (reused when the scene, the translator
    and Mitsuba are unchanged, unless --no-cache);
-3. the sidecars are cross-checked (Sun direction, camera, resolution: both sides must have read
-   the scene the same way);
+3. the sidecars are cross-checked (Sun direction, camera, resolution: the translator reads the
+   scene through `render-scene --resolved`, and must have passed it on unchanged);
 4. `compare --json` holds our image against Mitsuba's with the tolerances of the scene's kind
    (`tolerances.toml`).
 It prints a table, writes `OUT/summary.json` and `OUT/summary.md`, ends with the line
@@ -58,6 +58,8 @@ def cache_key(scene_path: Path, sc, variant: str) -> str:
 
     h = hashlib.sha256()
     h.update(scene_path.read_bytes())
+    # The resolved scene too: the renderer's reading of the file (Sun direction, defaults).
+    h.update(json.dumps(sc.resolved, sort_keys=True).encode())
     if sc.body.mesh_path is not None:
         st = sc.body.mesh_path.stat()
         h.update(f"{sc.body.mesh_path}:{st.st_size}:{st.st_mtime_ns}".encode())
@@ -164,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     results, todo = [], []
     for path in paths:
         try:
-            sc = load_scene(path)
+            sc = load_scene(path, a.ours_bin)
         except SceneError as e:
             if "mesh file not found" in str(e):
                 results.append({"scene": path.stem, "kind": "-", "status": "SKIPPED (mesh missing)", "detail": str(e)})
@@ -224,7 +226,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"validate: mitsuba ({variant}): {len(stale)} scenes "
                   f"({len(todo) - len(stale)} cached)", flush=True)
             run([PY, str(HERE / "mitsuba" / "render.py"), *[str(s[0]) for s in stale], "--out", str(ref_dir),
-                 "--variant", variant, "--threads", str(max(2, a.threads)), "--quiet"], "mitsuba render")
+                 "--variant", variant, "--threads", str(max(2, a.threads)), "--ours-bin", str(a.ours_bin),
+                 "--quiet"], "mitsuba render")
             for _, sc, key in stale:
                 meta = ref_dir / f"{sc.name}.json"
                 d = json.loads(meta.read_text())

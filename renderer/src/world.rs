@@ -1,12 +1,17 @@
 //! A scene made ready to render: geometry loaded, the camera pointed, the Sun resolved.
 
-use glam::{DVec3, Vec3A};
+use std::path::PathBuf;
 
-use crate::brdf::Brdf;
+use glam::{DVec3, Vec3A};
+use serde::Serialize;
+
+use crate::brdf::{Brdf, BrdfSpec};
 use crate::camera::{Camera, phase_azimuth_of, sun_from_phase_azimuth};
 use crate::error::{RenderError, Result};
 use crate::geometry::{Body, MeshReport, TriMesh};
-use crate::scene::{LookAt, SceneSpec, ShapeSpec, SunDirection};
+use crate::scene::{
+    LookAt, OutputSpec, RenderSpec, SceneSpec, SensorSpec, ShapeSpec, SunDirection,
+};
 
 /// The Sun as the integrator sees it.
 #[derive(Clone, Copy, Debug)]
@@ -147,8 +152,179 @@ impl World {
         })
     }
 
+    /// The scene as it will be rendered: defaults filled in, the camera frame, the world Sun
+    /// direction and its phase/azimuth, the mesh path and the centre of mass resolved. What
+    /// `render-scene --resolved` prints, so that other tools need not re-read scene files.
+    pub fn resolved(&self) -> ResolvedScene {
+        let spec = &self.spec;
+        let cam = &self.camera;
+        let com = self.body.center_of_mass;
+        let (kind, mesh, analog, radii, center) = match &spec.body.shape {
+            ShapeSpec::Mesh(_) => {
+                let p = spec.mesh_path().expect("a mesh body has a mesh path");
+                let p = std::fs::canonicalize(&p)
+                    .or_else(|_| std::path::absolute(&p))
+                    .unwrap_or(p);
+                ("mesh", Some(p), None, None, None)
+            }
+            ShapeSpec::Analog(key) => ("analog", None, Some(key.clone()), None, None),
+            ShapeSpec::Sphere { radius, center } => (
+                "sphere",
+                None,
+                None,
+                Some(DVec3::splat(*radius)),
+                Some(*center),
+            ),
+            ShapeSpec::Ellipsoid { radii, center } => {
+                ("ellipsoid", None, None, Some(*radii), Some(*center))
+            }
+        };
+        ResolvedScene {
+            name: spec.name.clone(),
+            scene_file: spec.path.clone(),
+            seed: spec.seed,
+            units: spec.units.clone(),
+            camera: ResolvedCamera {
+                resolution: [cam.width, cam.height],
+                fov_deg: cam.fov_deg,
+                f_px: cam.f_px,
+                principal_point: cam.principal_point,
+                position: cam.position,
+                look_at: cam.look_at,
+                look_at_com: matches!(spec.camera.look_at, LookAt::CenterOfMass),
+                up: cam.up,
+                x: cam.x,
+                y: cam.y,
+                z: cam.z,
+            },
+            sun: ResolvedSun {
+                direction: self.sun.direction,
+                phase_deg: self.sun.phase_deg,
+                azimuth_deg: self.sun.azimuth_deg,
+                irradiance: self.sun.irradiance,
+                angular_radius_deg: spec.sun.angular_radius_deg,
+                given: spec.sun.direction,
+            },
+            body: ResolvedBody {
+                kind: kind.into(),
+                mesh,
+                analog,
+                radii,
+                center,
+                brdf: spec.body.brdf.clone(),
+                smooth_normals: spec.body.smooth_normals,
+                com_world: com,
+                com_px: cam.project(com),
+                bounding_radius: self.body.bounding_radius,
+                volume: self.body.volume,
+                triangles: self.body.triangle_count(),
+            },
+            render: spec.render,
+            sensor: spec.sensor,
+            output: spec.output,
+        }
+    }
+
     /// Sun direction in the integrator's precision.
     pub fn sun_direction_f32(&self) -> Vec3A {
         crate::geometry::bvh::to_f32(self.sun.direction)
     }
+}
+
+/// A scene fully resolved (see [`World::resolved`]); vectors are `[x, y, z]` in the world frame.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ResolvedScene {
+    /// Output file stem.
+    pub name: String,
+    /// Where the scene came from.
+    pub scene_file: PathBuf,
+    /// Seed.
+    pub seed: u64,
+    /// Length unit.
+    pub units: String,
+    /// Camera.
+    pub camera: ResolvedCamera,
+    /// Sun.
+    pub sun: ResolvedSun,
+    /// Body.
+    pub body: ResolvedBody,
+    /// Sampling.
+    pub render: RenderSpec,
+    /// Sensor.
+    pub sensor: SensorSpec,
+    /// Extra EXR layers.
+    pub output: OutputSpec,
+}
+
+/// The camera with its target and frame resolved (CONVENTIONS §1).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ResolvedCamera {
+    /// Width and height in pixels.
+    pub resolution: [u32; 2],
+    /// Full horizontal field of view, degrees.
+    pub fov_deg: f64,
+    /// Focal length, pixels.
+    pub f_px: f64,
+    /// Principal point.
+    pub principal_point: [f64; 2],
+    /// Position.
+    pub position: DVec3,
+    /// The point looked at (the centre of mass when `look_at_com`).
+    pub look_at: DVec3,
+    /// Whether the scene asked to look at the centre of mass.
+    pub look_at_com: bool,
+    /// Up hint as given.
+    pub up: DVec3,
+    /// Camera x axis (image right).
+    pub x: DVec3,
+    /// Camera y axis (image down).
+    pub y: DVec3,
+    /// Camera z axis (boresight).
+    pub z: DVec3,
+}
+
+/// The Sun in both forms of CONVENTIONS §2, and how the scene gave it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ResolvedSun {
+    /// Unit vector from the centre of mass toward the Sun.
+    pub direction: DVec3,
+    /// Phase angle at the centre of mass, degrees.
+    pub phase_deg: f64,
+    /// Image azimuth at the centre of mass, degrees in [0, 360).
+    pub azimuth_deg: f64,
+    /// Irradiance, W/m².
+    pub irradiance: f64,
+    /// Angular radius of the solar disc, degrees.
+    pub angular_radius_deg: f64,
+    /// The direction as the scene gave it.
+    pub given: SunDirection,
+}
+
+/// The body with its file and centre of mass resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ResolvedBody {
+    /// `"mesh"`, `"analog"`, `"sphere"` or `"ellipsoid"`.
+    pub kind: String,
+    /// Absolute path of the mesh file, for a mesh.
+    pub mesh: Option<PathBuf>,
+    /// Key of the built-in analog, for an analog.
+    pub analog: Option<String>,
+    /// Semi-axes (`[r, r, r]` for a sphere), for analytic bodies.
+    pub radii: Option<DVec3>,
+    /// Centre, for analytic bodies.
+    pub center: Option<DVec3>,
+    /// Reflectance model with its defaults filled in.
+    pub brdf: BrdfSpec,
+    /// Interpolated vertex normals.
+    pub smooth_normals: bool,
+    /// Centre of mass.
+    pub com_world: DVec3,
+    /// Image of the centre of mass (null when it is behind the camera).
+    pub com_px: Option<[f64; 2]>,
+    /// Bounding-sphere radius about the centre of mass.
+    pub bounding_radius: f64,
+    /// Enclosed volume.
+    pub volume: f64,
+    /// Triangle count (0 for analytic bodies).
+    pub triangles: usize,
 }

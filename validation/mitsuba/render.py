@@ -2,7 +2,10 @@
 """Render shapecube scene TOMLs with Mitsuba 3, as an independent reference for `render-scene`.
 
     render.py SCENE.toml... --out DIR [--spp N] [--seed N] [--variant auto|llvm_ad_rgb|scalar_rgb]
-              [--threads N] [--quiet]
+              [--threads N] [--ours-bin RENDER_SCENE] [--quiet]
+
+Scenes are read through `render-scene --resolved` (see ``scene.py``), so both renderers see the
+same camera, Sun direction, body and defaults.
 
 For each scene it writes ``DIR/NAME.exr`` (one float32 channel ``Y``: mean radiance over each
 pixel's area, W/(m²·sr), as CONVENTIONS section 4 asks) and ``DIR/NAME.json`` (what was rendered:
@@ -310,6 +313,11 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         help="multiply every length by this on the Mitsuba side (default: body spans ~1000 units)",
     )
+    p.add_argument(
+        "--ours-bin",
+        type=Path,
+        help="render-scene that resolves the scenes (default: $SHAPECUBE_RENDER_SCENE or target/release)",
+    )
     p.add_argument("--quiet", action="store_true")
     a = p.parse_args(argv)
     if a.spp is not None and a.spp < 1:
@@ -318,7 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     scenes = []
     for path in a.scenes:
         try:
-            scenes.append(load_scene(path))
+            scenes.append(load_scene(path, a.ours_bin))
         except SceneError as e:
             print(f"render.py: error: {e}", file=sys.stderr)
             return 2

@@ -1,4 +1,7 @@
-//! `render-scene SCENE.toml... [--out DIR] [--spp N] [--threads N] [--quiet]`
+//! `render-scene SCENE.toml... [--out DIR] [--spp N] [--threads N] [--quiet] [--resolved]`
+//!
+//! With `--resolved`, prints each scene fully resolved (defaults filled in, Sun direction,
+//! camera frame, mesh path and centre of mass) as one line of JSON and renders nothing.
 //!
 //! Renders every scene given into `DIR/NAME.exr`, `DIR/NAME.png` and `DIR/NAME.json`, with a
 //! progress bar per image and one summary line per image. A scene that fails is reported and
@@ -35,6 +38,9 @@ struct Args {
     /// No progress bars.
     #[arg(long)]
     quiet: bool,
+    /// Print each scene resolved, as one JSON line, instead of rendering it.
+    #[arg(long)]
+    resolved: bool,
 }
 
 fn main() -> ExitCode {
@@ -49,7 +55,12 @@ fn main() -> ExitCode {
     }
     let mut failures = 0;
     for scene in &args.scenes {
-        if let Err(e) = render_one(scene, &args) {
+        let done = if args.resolved {
+            print_resolved(scene)
+        } else {
+            render_one(scene, &args)
+        };
+        if let Err(e) = done {
             failures += 1;
             eprintln!("error: {e:#}");
         }
@@ -60,6 +71,13 @@ fn main() -> ExitCode {
     } else {
         ExitCode::SUCCESS
     }
+}
+
+fn print_resolved(path: &Path) -> Result<()> {
+    let spec = SceneSpec::load(path)?;
+    let world = World::new(spec).with_context(|| format!("preparing {}", path.display()))?;
+    println!("{}", serde_json::to_string(&world.resolved())?);
+    Ok(())
 }
 
 fn render_one(path: &Path, args: &Args) -> Result<()> {
