@@ -10,14 +10,14 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use glam::Vec3A;
+use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
-use renderer::brdf::{Frame, cosine_hemisphere};
+use renderer::brdf::{BrdfSpec, Frame, cosine_hemisphere};
 use renderer::geometry::bvh::to_f32;
 use renderer::geometry::{MeshBvh, TriMesh};
 use renderer::integrator::{Layers, RayStats, render};
 use renderer::sampling::PixelSampler;
-use renderer::scene::SceneSpec;
+use renderer::scene::{CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
 /// CPU seconds (user + system) this process has used, from `/proc/self/stat` (Linux); the
@@ -41,28 +41,18 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-fn scene(mesh: &str, phase: f64, bounces: u32) -> String {
-    format!(
-        r#"
-name = "bench"
-seed = 1
-[camera]
-resolution = [1024, 1024]
-fov_deg = 10.0
-position = [0.0, -3.2, 0.0]
-look_at_com = true
-up = [0.0, 0.0, 1.0]
-[sun]
-phase_deg = {phase}
-azimuth_deg = 30.0
-[body]
-{mesh}
-brdf = {{ model = "lambert", albedo = 0.2 }}
-[render]
-spp = 16
-max_bounces = {bounces}
-"#
-    )
+fn scene(body: &ShapeSpec, phase: f64, bounces: u32) -> SceneSpec {
+    SceneSpec::default()
+        .with_name("bench")
+        .with_seed(1)
+        .with_camera(CameraSpec {
+            resolution: [1024, 1024],
+            ..CameraSpec::at(DVec3::new(0.0, -3.2, 0.0))
+        })
+        .with_sun(SunSpec::phase_azimuth(phase, 30.0))
+        .with_shape(body.clone())
+        .with_brdf(BrdfSpec::Lambert { albedo: 0.2 })
+        .with_sampling(16, bounces)
 }
 
 /// Traces what the integrator traces for a Lambertian body — camera rays, a shadow ray per
@@ -130,13 +120,8 @@ fn face_normal_and_position(world: &World, face: u32, position: Vec3A) -> (Vec3A
 
 /// Closest-hit throughput for camera rays that all hit: a 256×256 window on the middle of
 /// the body, 16 rays per pixel.
-fn primary_hits_only(mesh_line: &str) {
-    let spec = SceneSpec::parse(
-        &scene(mesh_line, 0.0, 1),
-        std::path::Path::new("bench.toml"),
-    )
-    .unwrap();
-    let world = World::new(spec).unwrap();
+fn primary_hits_only(body: &ShapeSpec) {
+    let world = World::new(scene(body, 0.0, 1)).unwrap();
     let renderer::geometry::body::Shape::Mesh { bvh, .. } = &world.body.shape else {
         unreachable!()
     };
@@ -182,14 +167,14 @@ fn main() {
             PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/shapes"))
         });
     let obj = shapes.join("itokawa.obj");
-    let (mesh_line, label) = if obj.is_file() {
+    let (body, label) = if obj.is_file() {
         (
-            format!("mesh = {:?}", obj.display().to_string()),
+            ShapeSpec::Mesh(obj.clone()),
             format!("Itokawa ({})", obj.display()),
         )
     } else {
         (
-            "analog = \"itokawa\"".to_string(),
+            ShapeSpec::Analog("itokawa".into()),
             "Itokawa analog (no shapes directory found)".to_string(),
         )
     };
@@ -212,7 +197,7 @@ fn main() {
         );
     }
 
-    primary_hits_only(&mesh_line);
+    primary_hits_only(&body);
     println!(
         "{:<22} {:>9} {:>9} {:>8} {:>9} {:>10} {:>12} {:>10} {:>7}",
         "1024² 16 spp",
@@ -226,12 +211,7 @@ fn main() {
         "ratio"
     );
     for &(phase, bounces) in &[(0.0, 1u32), (60.0, 1), (0.0, 3), (60.0, 3)] {
-        let spec = SceneSpec::parse(
-            &scene(&mesh_line, phase, bounces),
-            std::path::Path::new("bench.toml"),
-        )
-        .unwrap();
-        let world = World::new(spec).unwrap();
+        let world = World::new(scene(&body, phase, bounces)).unwrap();
         let renderer::geometry::body::Shape::Mesh { bvh, .. } = &world.body.shape else {
             unreachable!()
         };

@@ -10,13 +10,13 @@
 //! not bias (it falls as N^-3/4: at 1024 spp 3e-4 and 0.004 px). That phase is therefore
 //! rendered at 1024 spp; every other phase at 256.
 
-use std::path::Path;
+use std::path::PathBuf;
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
 use renderer::closed_form::{centre_of_brightness, sphere_image};
 use renderer::integrator::{Layers, render};
-use renderer::scene::SceneSpec;
+use renderer::scene::{CameraSpec, LookAt, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
 struct Errors {
@@ -30,44 +30,41 @@ fn spp_for(phase: f64) -> u32 {
     if phase >= 150.0 { 1024 } else { 256 }
 }
 
-fn scene_text(brdf: &str, phase: f64, azimuth: f64, body: &str, smooth: bool) -> String {
-    let spp = spp_for(phase);
-    format!(
-        r#"
-name = "t"
-seed = 11
-[camera]
-resolution = [176, 128]
-fov_deg = 10.0
-position = [0.5, -20.0, 0.3]
-look_at = [-0.6, 0.0, 0.45]
-up = [0.1, 0.0, 1.0]
-[sun]
-phase_deg = {phase}
-azimuth_deg = {azimuth}
-irradiance = 1.7
-[body]
-{body}
-brdf = {brdf}
-smooth_normals = {smooth}
-[render]
-spp = {spp}
-max_bounces = 1
-"#
-    )
+/// The body rendered: the analytic unit sphere, or a smooth-shaded mesh of it.
+#[derive(Clone)]
+enum Body {
+    Sphere,
+    SmoothMesh(PathBuf),
 }
 
-fn compare(
-    brdf_toml: &str,
-    brdf: &BrdfSpec,
-    phase: f64,
-    azimuth: f64,
-    body: &str,
-    smooth: bool,
-) -> Errors {
-    let text = scene_text(brdf_toml, phase, azimuth, body, smooth);
-    let spec = SceneSpec::parse(&text, Path::new("closed_form.toml")).unwrap();
-    let world = World::new(spec).unwrap();
+fn scene(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body) -> SceneSpec {
+    let mut spec = SceneSpec {
+        name: "t".into(),
+        seed: 11,
+        camera: CameraSpec {
+            resolution: [176, 128],
+            fov_deg: 10.0,
+            position: DVec3::new(0.5, -20.0, 0.3),
+            look_at: LookAt::Point(DVec3::new(-0.6, 0.0, 0.45)),
+            up: DVec3::new(0.1, 0.0, 1.0),
+        },
+        sun: SunSpec {
+            irradiance: 1.7,
+            ..SunSpec::phase_azimuth(phase, azimuth)
+        },
+        ..SceneSpec::sphere(1.0)
+    }
+    .with_brdf(brdf.clone())
+    .with_sampling(spp_for(phase), 1);
+    if let Body::SmoothMesh(path) = body {
+        spec.body.shape = ShapeSpec::Mesh(path.clone());
+        spec.body.smooth_normals = true;
+    }
+    spec
+}
+
+fn compare(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body) -> Errors {
+    let world = World::new(scene(brdf, phase, azimuth, body)).unwrap();
     let img = render(&world, spp_for(phase), Layers::default(), &|_| {});
     let exact = sphere_image(
         &world.camera,
@@ -114,23 +111,16 @@ fn compare(
 /// flux, centre of brightness (px).
 type Tolerances = (f64, f64, f64, f64);
 
-fn check_all(brdf_toml: &str, body: &str, smooth: bool, tol: Tolerances) {
-    let brdf: BrdfSpec = toml::from_str::<toml::Value>(&format!("b = {brdf_toml}"))
-        .unwrap()
-        .get("b")
-        .unwrap()
-        .clone()
-        .try_into()
-        .unwrap();
+fn check_all(brdf: BrdfSpec, body: &Body, tol: Tolerances) {
     let mut worst = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     for &phase in &[0.0, 30.0, 60.0, 90.0, 120.0, 150.0] {
         for &azimuth in &[0.0, 137.0, 250.0] {
             if phase == 0.0 && azimuth != 0.0 {
                 continue;
             }
-            let e = compare(brdf_toml, &brdf, phase, azimuth, body, smooth);
+            let e = compare(&brdf, phase, azimuth, body);
             println!(
-                "{brdf_toml} phase {phase:>5} az {azimuth:>5}: mean rel {:.2e} (terminator {:.2e}), flux {:.2e}, CoB {:.4} px",
+                "{brdf:?} phase {phase:>5} az {azimuth:>5}: mean rel {:.2e} (terminator {:.2e}), flux {:.2e}, CoB {:.4} px",
                 e.mean_rel, e.terminator_rel, e.flux_rel, e.cob_px
             );
             assert!(
@@ -167,42 +157,33 @@ fn check_all(brdf_toml: &str, body: &str, smooth: bool, tol: Tolerances) {
     );
 }
 
-const SPHERE: &str = "sphere = { radius = 1.0, center = [0.0, 0.0, 0.0] }";
 const ACCEPTANCE: Tolerances = (1e-3, 1e-2, 5e-4, 0.01);
 
 #[test]
 fn lambert_sphere_matches_closed_form() {
-    check_all(
-        r#"{ model = "lambert", albedo = 0.3 }"#,
-        SPHERE,
-        false,
-        ACCEPTANCE,
-    );
+    check_all(BrdfSpec::Lambert { albedo: 0.3 }, &Body::Sphere, ACCEPTANCE);
 }
 
 #[test]
 fn lommel_seeliger_sphere_matches_closed_form() {
     check_all(
-        r#"{ model = "lommel_seeliger", albedo = 0.6 }"#,
-        SPHERE,
-        false,
+        BrdfSpec::LommelSeeliger { albedo: 0.6 },
+        &Body::Sphere,
         ACCEPTANCE,
     );
 }
 
 #[test]
 fn mcewen_sphere_matches_closed_form() {
-    check_all(
-        r#"{ model = "mcewen", albedo = 0.3 }"#,
-        SPHERE,
-        false,
-        ACCEPTANCE,
-    );
+    check_all(BrdfSpec::Mcewen { albedo: 0.3 }, &Body::Sphere, ACCEPTANCE);
 }
 
 // Interpolated normals near the terminator differ from the true sphere's (a pixel can be lit
 // through its shading normal while its facet faces away), hence the looser terminator bound.
-const TESSELLATED: Tolerances = (3e-3, 6e-2, 1e-3, 0.02);
+// At phase 150° the 6 px crescent's limb is polyhedral: for Lommel–Seeliger at azimuth 250°
+// the CoB error measured 0.020, 0.012 and 0.024 px over seeds 11–13 (0.004–0.010 px at 137°),
+// hence 0.03 px.
+const TESSELLATED: Tolerances = (3e-3, 6e-2, 1e-3, 0.03);
 
 #[test]
 fn tessellated_sphere_matches_within_tessellation_error() {
@@ -214,17 +195,7 @@ fn tessellated_sphere_matches_within_tessellation_error() {
     renderer::geometry::TriMesh::icosphere(1.0, DVec3::ZERO, 6)
         .write_obj(&path)
         .unwrap();
-    let body = format!("mesh = {:?}", path.display().to_string());
-    check_all(
-        r#"{ model = "lambert", albedo = 0.3 }"#,
-        &body,
-        true,
-        TESSELLATED,
-    );
-    check_all(
-        r#"{ model = "lommel_seeliger", albedo = 0.6 }"#,
-        &body,
-        true,
-        TESSELLATED,
-    );
+    let body = Body::SmoothMesh(path);
+    check_all(BrdfSpec::Lambert { albedo: 0.3 }, &body, TESSELLATED);
+    check_all(BrdfSpec::LommelSeeliger { albedo: 0.6 }, &body, TESSELLATED);
 }

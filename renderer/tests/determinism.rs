@@ -4,42 +4,47 @@
 use std::fs;
 use std::path::Path;
 
+use glam::DVec3;
+use renderer::brdf::BrdfSpec;
 use renderer::render::{RenderOptions, render_world};
-use renderer::scene::SceneSpec;
+use renderer::scene::{BlurSpec, CameraSpec, NoiseSpec, SceneSpec, SensorSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
-fn scene(seed: u64) -> String {
-    format!(
-        r#"
-name = "det"
-seed = {seed}
-[camera]
-resolution = [96, 80]
-fov_deg = 10.0
-position = [0.0, -6.0, 0.5]
-look_at_com = true
-up = [0.0, 0.0, 1.0]
-[sun]
-phase_deg = 50.0
-azimuth_deg = 70.0
-angular_radius_deg = 0.27
-[body]
-analog = "itokawa"
-brdf = {{ model = "principled", base_color = 0.3, roughness = 0.4 }}
-[render]
-spp = 8
-max_bounces = 4
-[sensor]
-bits = 12
-noise = {{ shot = true, read_sigma_e = 3.0, dark_current_e = 1.0 }}
-blur = {{ gaussian_sigma_px = 0.8 }}
-"#
-    )
+fn scene(seed: u64) -> SceneSpec {
+    SceneSpec::default()
+        .with_name("det")
+        .with_seed(seed)
+        .with_camera(CameraSpec {
+            resolution: [96, 80],
+            position: DVec3::new(0.0, -6.0, 0.5),
+            ..CameraSpec::default()
+        })
+        .with_sun(SunSpec {
+            angular_radius_deg: 0.27,
+            ..SunSpec::phase_azimuth(50.0, 70.0)
+        })
+        .with_shape(ShapeSpec::Analog("itokawa".into()))
+        .with_brdf(BrdfSpec::Principled {
+            base_color: 0.3,
+            roughness: 0.4,
+            metallic: 0.0,
+            specular: 0.5,
+        })
+        .with_sampling(8, 4)
+        .with_sensor(SensorSpec {
+            bits: 12,
+            noise: NoiseSpec {
+                shot: true,
+                read_sigma_e: 3.0,
+                dark_current_e: 1.0,
+            },
+            blur: Some(BlurSpec::Gaussian { sigma_px: 0.8 }),
+            ..SensorSpec::default()
+        })
 }
 
 fn render_with_threads(threads: usize, seed: u64, out: &Path) -> (Vec<u8>, Vec<u8>) {
-    let spec = SceneSpec::parse(&scene(seed), Path::new("det.toml")).unwrap();
-    let world = World::new(spec).unwrap();
+    let world = World::new(scene(seed)).unwrap();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

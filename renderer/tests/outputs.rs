@@ -1,12 +1,46 @@
-//! The files `render-scene` writes: EXR radiance and layers, PNG DN at 8 and 16 bit, JPEG,
-//! the sidecar's ground truth, and the command line itself.
+//! The files a render writes: EXR radiance and layers, PNG DN at 8 and 16 bit, JPEG, the
+//! sidecar's ground truth; and the command line itself, which reads scene files (the TOML of
+//! [`write_scene`] is the in-code scene of [`spec`], which one test checks).
 
 use std::fs;
 use std::path::Path;
 use std::process::Command;
 
+use glam::DVec3;
+use renderer::brdf::BrdfSpec;
 use renderer::image_out::read_exr_y;
+use renderer::render::{RenderOptions, render_world};
+use renderer::scene::{ImageFormat, OutputSpec, SceneSpec, SensorSpec, ShapeSpec, SunSpec};
 use renderer::sidecar::Sidecar;
+use renderer::world::World;
+
+/// The test scene: a Lambertian unit sphere off the origin, seen from 20 units at 80×60 px.
+fn spec(name: &str) -> SceneSpec {
+    SceneSpec::default()
+        .with_name(name)
+        .with_seed(3)
+        .with_camera(renderer::scene::CameraSpec {
+            resolution: [80, 60],
+            ..Default::default()
+        })
+        .with_sun(SunSpec::phase_azimuth(40.0, 90.0))
+        .with_shape(ShapeSpec::Sphere {
+            radius: 1.0,
+            center: DVec3::new(0.2, 0.0, -0.1),
+        })
+        .with_brdf(BrdfSpec::Lambert { albedo: 0.2 })
+        .with_sampling(16, 1)
+}
+
+/// Renders `spec` into `out` as a library call.
+fn render_in_code(spec: SceneSpec, out: &Path) {
+    let world = World::new(spec).unwrap();
+    let options = RenderOptions {
+        out_dir: out.to_path_buf(),
+        ..RenderOptions::default()
+    };
+    render_world(&world, &options, &|_| {}).unwrap();
+}
 
 fn write_scene(dir: &Path, name: &str, extra: &str, sensor: &str) -> std::path::PathBuf {
     let text = format!(
@@ -45,28 +79,16 @@ fn render_scene(args: &[&str]) -> std::process::Output {
 }
 
 #[test]
-fn render_scene_writes_exr_png_and_a_truthful_sidecar() {
+fn a_render_writes_exr_png_and_a_truthful_sidecar() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = write_scene(
-        dir.path(),
-        "a",
-        "[output]\ndepth = true\nnormals = true\nmask = true",
-        "",
-    );
     let out = dir.path().join("out");
-    let o = render_scene(&[
-        scene.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--threads",
-        "2",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let line = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        line.contains("a:") && line.contains("Mrays/s") && line.contains("16 spp"),
-        "{line}"
+    render_in_code(
+        spec("a").with_output(OutputSpec {
+            depth: true,
+            normals: true,
+            mask: true,
+        }),
+        &out,
     );
 
     let sc = Sidecar::read(&out.join("a.json")).unwrap();
@@ -106,22 +128,21 @@ fn render_scene_writes_exr_png_and_a_truthful_sidecar() {
 #[test]
 fn sixteen_bit_png_stores_the_dn_and_jpeg_is_written() {
     let dir = tempfile::tempdir().unwrap();
-    let s12 = write_scene(dir.path(), "b", "", "[sensor]\nbits = 12\n");
-    let sj = write_scene(
-        dir.path(),
-        "c",
-        "",
-        "[sensor]\nformat = \"jpeg\"\njpeg_quality = 80\n",
-    );
     let out = dir.path().join("out");
-    let o = render_scene(&[
-        s12.to_str().unwrap(),
-        sj.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    render_in_code(
+        spec("b").with_sensor(SensorSpec {
+            bits: 12,
+            ..SensorSpec::default()
+        }),
+        &out,
+    );
+    render_in_code(
+        spec("c").with_sensor(SensorSpec {
+            format: ImageFormat::Jpeg { quality: 80 },
+            ..SensorSpec::default()
+        }),
+        &out,
+    );
     let png = image::open(out.join("b.png")).unwrap().into_luma16();
     let max = *png.as_raw().iter().max().unwrap();
     assert!((max as f64 - 0.9 * 4095.0).abs() <= 0.5, "{max}");
@@ -166,9 +187,77 @@ fn spp_override_is_used_and_recorded() {
         "--quiet",
         "--spp",
         "3",
+        "--threads",
+        "2",
     ]);
-    assert!(o.status.success());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        line.contains("d:") && line.contains("Mrays/s") && line.contains("3 spp"),
+        "{line}"
+    );
+    assert_eq!(fs::read_dir(&out).unwrap().count(), 3);
     assert_eq!(Sidecar::read(&out.join("d.json")).unwrap().spp, 3);
     let o = render_scene(&[s.to_str().unwrap(), "--spp", "0"]);
     assert!(!o.status.success());
+}
+
+#[test]
+fn the_scene_file_is_the_scene_built_in_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_scene(dir.path(), "e", "", "");
+    let parsed = SceneSpec::load(&path).unwrap();
+    let built = SceneSpec {
+        path: path.clone(),
+        base_dir: dir.path().to_path_buf(),
+        ..spec("e")
+    };
+    assert_eq!(parsed, built);
+}
+
+#[test]
+fn resolved_prints_the_resolved_scene_and_renders_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(
+        dir.path().join("body.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
+    )
+    .unwrap();
+    let sphere = write_scene(dir.path(), "f", "", "[output]\nmask = true");
+    let text = fs::read_to_string(&sphere).unwrap().replace(
+        "sphere = { radius = 1.0, center = [0.2, 0.0, -0.1] }",
+        "mesh = \"body.obj\"",
+    );
+    let mesh = dir.path().join("g.toml");
+    fs::write(&mesh, text.replace("name = \"f\"", "name = \"g\"")).unwrap();
+    let o = render_scene(&[
+        sphere.to_str().unwrap(),
+        mesh.to_str().unwrap(),
+        "--resolved",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    let r = &lines[0];
+    // The Sun as the renderer uses it: phase 40° at the centre of mass, whatever the pointing.
+    let world = World::new(spec("f")).unwrap();
+    let sun: Vec<f64> = serde_json::from_value(r["sun"]["direction"].clone()).unwrap();
+    assert!((DVec3::from_slice(&sun) - world.sun.direction).length() < 1e-12);
+    assert_eq!(r["sun"]["phase_deg"], 40.0);
+    assert_eq!(r["camera"]["look_at"], serde_json::json!([0.2, 0.0, -0.1]));
+    assert_eq!(r["body"]["kind"], "sphere");
+    assert_eq!(r["output"]["mask"], true);
+    assert_eq!(r["sensor"]["bits"], 8);
+    assert_eq!(r["render"]["max_bounces"], 1);
+    // The mesh path is absolute, resolved against the scene file's directory.
+    let m = lines[1]["body"]["mesh"].as_str().unwrap();
+    assert_eq!(
+        Path::new(m),
+        fs::canonicalize(dir.path().join("body.obj")).unwrap()
+    );
+    // Nothing was rendered.
+    assert!(!Path::new("out/f.json").exists() && !dir.path().join("out").exists());
 }
