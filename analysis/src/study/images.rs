@@ -83,6 +83,8 @@ impl ImageJob {
         let distance = plan.distance_in_radii() * radius;
         SceneSpec {
             path: spec_path.to_owned(),
+            // The model's path is as given (absolute, or relative to the working directory).
+            base_dir: PathBuf::new(),
             name: self.name.clone(),
             seed: self.seed(plan),
             units: "normalised (largest vertex distance = 1)".into(),
