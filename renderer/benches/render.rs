@@ -12,11 +12,10 @@ use std::time::Instant;
 
 use glam::Vec3A;
 use rayon::prelude::*;
-use renderer::brdf::{Frame, cosine_hemisphere};
 use renderer::geometry::bvh::to_f32;
 use renderer::geometry::{MeshBvh, TriMesh};
 use renderer::integrator::{Layers, RayStats, render};
-use renderer::sampling::PixelSampler;
+use renderer::sampling::{Frame, PixelSampler, cosine_hemisphere};
 use renderer::scene::SceneSpec;
 use renderer::world::World;
 

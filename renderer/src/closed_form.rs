@@ -36,7 +36,7 @@ pub fn single_scatter_radiance(
             albedo / pi * irradiance * ((1.0 - beta) * mu0 + 2.0 * beta * mu0 / (mu0 + mu))
         }
         BrdfSpec::Principled { .. } => {
-            let frame = crate::brdf::Frame::new(crate::geometry::bvh::to_f32(n));
+            let frame = crate::sampling::Frame::new(crate::geometry::bvh::to_f32(n));
             let wo = frame.to_local(crate::geometry::bvh::to_f32(to_viewer));
             let wi = frame.to_local(crate::geometry::bvh::to_f32(to_sun));
             brdf.build().eval(wo, wi) as f64 * irradiance * mu0

@@ -16,9 +16,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::{DVec3, Vec2, Vec3A};
 use rayon::prelude::*;
 
-use crate::brdf::Frame;
 use crate::geometry::bvh::to_f32;
-use crate::sampling::PixelSampler;
+use crate::sampling::{Frame, PixelSampler, uniform_cone};
 use crate::world::World;
 
 /// Side of a square tile, pixels.
@@ -276,11 +275,8 @@ impl<'a> Tracer<'a> {
         if self.one_minus_cos_sun == 0.0 {
             return self.sun;
         }
-        let cos_t = 1.0 - u.x * self.one_minus_cos_sun;
-        let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-        let phi = 2.0 * std::f32::consts::PI * u.y;
         self.sun_frame
-            .to_world(Vec3A::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t))
+            .to_world(uniform_cone(u, self.one_minus_cos_sun))
     }
 
     /// Radiance arriving at the camera along `dir`; also whether the camera ray hit the body.
@@ -320,30 +316,31 @@ impl<'a> Tracer<'a> {
             let to_sun = self.sun_direction(sampler.get_2d(s, 1 + 2 * vertex));
             if ng.dot(to_sun) > 0.0 {
                 let wi = frame.to_local(to_sun);
-                if wi.z > 0.0 && wo.z > 0.0 {
+                // Zero below either horizon of the shading frame: no shadow ray is wasted there.
+                let f = brdf.eval(wo, wi);
+                if f > 0.0 {
                     let lit = self.convex || {
                         stats.shadow += 1;
                         body.unoccluded(offset_origin, to_sun, 0.0, f32::INFINITY)
                     };
                     if lit {
-                        radiance += throughput * brdf.eval(wo, wi) * wi.z * self.irradiance;
+                        radiance += throughput * f * wi.z * self.irradiance;
                     }
                 }
             }
 
             // A convex body never lights itself; stop when no further vertex is wanted.
-            if self.convex || vertex + 1 == self.max_vertices || wo.z <= 0.0 {
+            if self.convex || vertex + 1 == self.max_vertices {
                 break;
             }
-            let Some(wi) = brdf.sample(wo, sampler.get_2d(s, 2 + 2 * vertex)) else {
+            let Some(bounce) = brdf.sample(wo, sampler.get_2d(s, 2 + 2 * vertex)) else {
                 break;
             };
-            let pdf = brdf.pdf(wo, wi);
-            let next = frame.to_world(wi);
-            if pdf <= 0.0 || ng.dot(next) <= 0.0 {
+            let next = frame.to_world(bounce.wi);
+            if ng.dot(next) <= 0.0 {
                 break;
             }
-            throughput *= brdf.eval(wo, wi) * wi.z / pdf;
+            throughput *= bounce.weight;
             if vertex >= 2 {
                 let survive = throughput.min(0.95);
                 if sampler.get_1d(s, vertex) >= survive {

@@ -1,12 +1,33 @@
-//! Deterministic sample generation: every number is a pure function of (scene seed, pixel,
-//! sample index, dimension), so an image does not depend on scheduling or thread count.
+//! Sample generation and the warps that turn uniform numbers into directions (pbrt-v4's
+//! `util/sampling.h`).
 //!
-//! Sample pairs come from Kensler's correlated multi-jittered patterns ("Correlated
-//! Multi-Jittered Sampling", Pixar TM 13-01, 2013): stratified in 2-D and in each 1-D
-//! projection for any sample count, with an independent pattern per pixel and per dimension
-//! pair (pbrt's "padded" construction).
+//! Every number is a pure function of (scene seed, pixel, sample index, dimension), so an image
+//! does not depend on scheduling or thread count. Sample pairs come from Kensler's correlated
+//! multi-jittered patterns ("Correlated Multi-Jittered Sampling", Pixar TM 13-01, 2013):
+//! stratified in 2-D and in each 1-D projection for any sample count, with an independent
+//! pattern per pixel and per dimension pair (pbrt's "padded" construction).
+//!
+//! Warps, each a map of `u ∈ [0, 1)²` with its density (directions in a local frame whose `z`
+//! is the axis, see [`Frame`]):
+//!
+//! - [`concentric_disc`]: Shirley–Chiu, `o = 2u − 1`; for `|o_x| > |o_y|`, `r = o_x`,
+//!   `φ = (π/4)·o_y/o_x`, else `r = o_y`, `φ = π/2 − (π/4)·o_x/o_y`; `p = r(cos φ, sin φ)`,
+//!   uniform on the unit disc (density `1/π` per area) with low distortion of strata.
+//! - [`cosine_hemisphere`]: Malley's method, the disc point lifted to `z = √(1 − x² − y²)`;
+//!   `pdf(ω) = cos θ / π`.
+//! - [`uniform_cone`]: uniform in the cone `θ ≤ θmax` about `z`,
+//!   `cos θ = 1 − u_x·(1 − cos θmax)`, `φ = 2π u_y`; `pdf = 1 / (2π (1 − cos θmax))`.
+//! - [`ggx_visible_normal`]: Heitz 2018, "Sampling the GGX Distribution of Visible Normals":
+//!   stretch `wo` by `α` to the hemisphere configuration `v = normalize(α wo_x, α wo_y, wo_z)`,
+//!   sample the projected half-disc in the frame `(t1, t2, v)` with
+//!   `r = √u_x`, `φ = 2π u_y`, `p1 = r cos φ`, `p2 = lerp(√(1 − p1²), r sin φ, (1 + v_z)/2)`,
+//!   lift to `n_h = p1 t1 + p2 t2 + √(1 − p1² − p2²) v` and unstretch
+//!   `m = normalize(α n_h,x, α n_h,y, n_h,z)`. The density of `m` is the visible-normal
+//!   distribution `D_wo(m) = G1(wo)·max(0, wo·m)·D(m) / wo_z` (GGX `D`, Smith `G1`).
 
-use glam::Vec2;
+use std::f32::consts::{FRAC_1_PI, PI};
+
+use glam::{Vec2, Vec3A};
 
 /// A 64-bit finaliser (SplitMix64) used to derive independent streams.
 #[inline]
@@ -124,6 +145,116 @@ fn randfloat(mut i: u32, p: u32) -> f32 {
     i as f32 * (1.0 / 4_294_967_808.0)
 }
 
+/// Shirley–Chiu concentric map of the unit square onto the unit disc (uniform by area).
+#[inline]
+pub fn concentric_disc(u: Vec2) -> Vec2 {
+    let o = 2.0 * u - Vec2::ONE;
+    if o.x == 0.0 && o.y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, PI / 4.0 * (o.y / o.x))
+    } else {
+        (o.y, PI / 2.0 - PI / 4.0 * (o.x / o.y))
+    };
+    Vec2::new(r * theta.cos(), r * theta.sin())
+}
+
+/// Cosine-weighted direction on the upper hemisphere (Malley's method on the concentric disc):
+/// density [`cosine_hemisphere_pdf`], `cos θ / π`.
+#[inline]
+pub fn cosine_hemisphere(u: Vec2) -> Vec3A {
+    let d = concentric_disc(u);
+    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
+    Vec3A::new(d.x, d.y, z)
+}
+
+/// Density (per solid angle) of [`cosine_hemisphere`]: `max(0, cos θ) / π`.
+#[inline]
+pub fn cosine_hemisphere_pdf(w: Vec3A) -> f32 {
+    w.z.max(0.0) * FRAC_1_PI
+}
+
+/// A direction uniform in the cone of half-angle `θmax` about `+z`, given `1 − cos θmax` (passed
+/// rather than `cos θmax` so that a small cone, such as the solar disc's 0.27°, keeps its
+/// precision in `f32`): `cos θ = 1 − u_x·(1 − cos θmax)`, `φ = 2π u_y`. Density
+/// [`uniform_cone_pdf`].
+#[inline]
+pub fn uniform_cone(u: Vec2, one_minus_cos_max: f32) -> Vec3A {
+    let cos_t = 1.0 - u.x * one_minus_cos_max;
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3A::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
+}
+
+/// Density (per solid angle) of [`uniform_cone`] inside the cone: `1 / (2π (1 − cos θmax))`.
+#[inline]
+pub fn uniform_cone_pdf(one_minus_cos_max: f32) -> f32 {
+    1.0 / (2.0 * PI * one_minus_cos_max)
+}
+
+/// A GGX microfacet normal visible from `wo` (`wo.z > 0`), for isotropic roughness `alpha`
+/// (Heitz 2018; formula in the module doc). Its density is `G1(wo)·max(0, wo·m)·D(m) / wo.z`.
+#[inline]
+pub fn ggx_visible_normal(wo: Vec3A, alpha: f32, u: Vec2) -> Vec3A {
+    let a = alpha;
+    let vh = Vec3A::new(a * wo.x, a * wo.y, wo.z).normalize();
+    let lensq = vh.x * vh.x + vh.y * vh.y;
+    let t1 = if lensq > 0.0 {
+        Vec3A::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
+    } else {
+        Vec3A::X
+    };
+    let t2 = vh.cross(t1);
+    let r = u.x.sqrt();
+    let phi = 2.0 * PI * u.y;
+    let p1 = r * phi.cos();
+    let s = 0.5 * (1.0 + vh.z);
+    let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+    let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
+    Vec3A::new(a * nh.x, a * nh.y, nh.z.max(1e-6)).normalize()
+}
+
+/// An orthonormal frame around a unit normal (Duff et al. 2017, "Building an Orthonormal Basis,
+/// Revisited", branchless): with `σ = sign(n_z)`, `a = −1/(σ + n_z)`, `b = n_x n_y a`,
+/// `s = (1 + σ n_x² a, σ b, −σ n_x)`, `t = (b, σ + n_y² a, −n_y)`.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    /// Tangent.
+    pub s: Vec3A,
+    /// Bitangent.
+    pub t: Vec3A,
+    /// Normal.
+    pub n: Vec3A,
+}
+
+impl Frame {
+    /// The frame whose `z` is `n`.
+    #[inline]
+    pub fn new(n: Vec3A) -> Frame {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        Frame {
+            s: Vec3A::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+            t: Vec3A::new(b, sign + n.y * n.y * a, -n.y),
+            n,
+        }
+    }
+
+    /// World → local.
+    #[inline]
+    pub fn to_local(&self, v: Vec3A) -> Vec3A {
+        Vec3A::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
+    }
+
+    /// Local → world.
+    #[inline]
+    pub fn to_world(&self, v: Vec3A) -> Vec3A {
+        v.x * self.s + v.y * self.t + v.z * self.n
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -159,5 +290,108 @@ mod tests {
         assert_ne!(a.get_2d(5, 2), a.get_2d(5, 3));
         let mean: f32 = (0..4096).map(|i| a.get_1d(i, 9)).sum::<f32>() / 4096.0;
         assert!((mean - 0.5).abs() < 0.02);
+    }
+
+    fn grid(n: u32) -> impl Iterator<Item = Vec2> {
+        (0..n).map(move |k| cmj(k, n, 99))
+    }
+
+    #[test]
+    fn concentric_disc_is_uniform_on_the_disc() {
+        let n = 1 << 14;
+        // Uniform by area: E[r²] = 1/2, and each quadrant holds a quarter of the points.
+        let mut r2 = 0.0f64;
+        let mut quadrant = [0u32; 4];
+        for p in grid(n).map(concentric_disc) {
+            assert!(p.length() <= 1.0 + 1e-6);
+            r2 += p.length_squared() as f64;
+            quadrant[(p.x >= 0.0) as usize + 2 * (p.y >= 0.0) as usize] += 1;
+        }
+        assert!((r2 / n as f64 - 0.5).abs() < 2e-3, "{}", r2 / n as f64);
+        assert!(
+            quadrant.iter().all(|&q| q.abs_diff(n / 4) < n / 200),
+            "{quadrant:?}"
+        );
+    }
+
+    #[test]
+    fn cosine_hemisphere_has_its_moments() {
+        // With pdf = cos θ/π: E[cos θ] = 2/3, E[cos² θ] = 1/2.
+        let n = 1 << 14;
+        let (mut m1, mut m2) = (0.0f64, 0.0f64);
+        for w in grid(n).map(cosine_hemisphere) {
+            assert!((w.length() - 1.0).abs() < 1e-5 && w.z >= 0.0);
+            m1 += w.z as f64;
+            m2 += (w.z * w.z) as f64;
+        }
+        assert!((m1 / n as f64 - 2.0 / 3.0).abs() < 2e-3);
+        assert!((m2 / n as f64 - 0.5).abs() < 2e-3);
+        assert!((cosine_hemisphere_pdf(Vec3A::Z) - FRAC_1_PI).abs() < 1e-7);
+        assert_eq!(cosine_hemisphere_pdf(-Vec3A::Z), 0.0);
+    }
+
+    #[test]
+    fn uniform_cone_stays_in_its_cone_uniformly() {
+        for &one_minus_cos in &[1.0731e-5f32, 0.01, 1.0] {
+            let n = 1 << 12;
+            let mut mean = 0.0f64;
+            for w in grid(n).map(|u| uniform_cone(u, one_minus_cos)) {
+                assert!((w.length() - 1.0).abs() < 1e-5);
+                assert!(1.0 - w.z <= one_minus_cos * (1.0 + 1e-3) + 1e-7);
+                mean += (1.0 - w.z) as f64;
+            }
+            // Uniform in cos θ: E[1 − cos θ] = (1 − cos θmax)/2.
+            let want = one_minus_cos as f64 / 2.0;
+            assert!(
+                (mean / n as f64 - want).abs() < 2e-3 * want + 1e-7,
+                "{one_minus_cos}: {} vs {want}",
+                mean / n as f64
+            );
+            // The density integrates to one over the cone: pdf · 2π(1 − cos θmax) = 1.
+            let total = uniform_cone_pdf(one_minus_cos) * 2.0 * PI * one_minus_cos;
+            assert!((total - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn ggx_visible_normals_face_the_viewer_and_follow_ggx_at_normal_view() {
+        // Seen from the normal, D_wo(m) = D(m)·m.z: the GGX distribution of slopes, whose CDF is
+        // P(tan² θm ≤ α² ξ / (1 − ξ)) = ξ. Oblique views are checked by the BRDF χ² tests.
+        for &alpha in &[0.09f32, 0.25, 0.5, 1.0] {
+            let n = 1 << 14;
+            let tan2: Vec<f32> = grid(n)
+                .map(|u| ggx_visible_normal(Vec3A::Z, alpha, u))
+                .map(|m| (1.0 - m.z * m.z) / (m.z * m.z))
+                .collect();
+            for &xi in &[0.25f32, 0.5, 0.75] {
+                let limit = alpha * alpha * xi / (1.0 - xi);
+                let frac = tan2.iter().filter(|&&t| t <= limit).count() as f32 / n as f32;
+                assert!((frac - xi).abs() < 0.01, "α={alpha} ξ={xi}: {frac}");
+            }
+        }
+        for &(alpha, theta) in &[(0.25f32, 0.3f32), (0.5, 1.0), (0.09, 1.5)] {
+            let wo = Vec3A::new(theta.sin(), 0.0, theta.cos());
+            for m in grid(4096).map(|u| ggx_visible_normal(wo, alpha, u)) {
+                assert!((m.length() - 1.0).abs() < 1e-4 && m.z > 0.0);
+                assert!(wo.dot(m) > -1e-4, "a normal facing away from wo: {m}");
+            }
+        }
+    }
+
+    #[test]
+    fn frame_is_orthonormal_and_inverts() {
+        for k in 0..256 {
+            let w = cosine_hemisphere(cmj(k, 256, 4));
+            for n in [w, -w, Vec3A::new(w.x, w.y, -w.z)] {
+                let f = Frame::new(n);
+                assert!((f.s.length() - 1.0).abs() < 1e-5 && (f.t.length() - 1.0).abs() < 1e-5);
+                assert!(f.s.dot(f.t).abs() < 1e-5 && f.s.dot(n).abs() < 1e-5);
+                assert!(f.t.dot(n).abs() < 1e-5);
+                assert!((f.s.cross(f.t) - n).length() < 1e-4, "right-handed");
+                let v = Vec3A::new(0.3, -0.5, 0.81);
+                assert!((f.to_world(f.to_local(v)) - v).length() < 1e-5);
+                assert!((f.to_local(n) - Vec3A::Z).length() < 1e-5);
+            }
+        }
     }
 }

@@ -21,7 +21,10 @@ impl Lambert {
 
 impl Brdf for Lambert {
     #[inline]
-    fn eval(&self, _wo: Vec3A, _wi: Vec3A) -> f32 {
+    fn eval(&self, wo: Vec3A, wi: Vec3A) -> f32 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
         self.albedo * FRAC_1_PI
     }
 }

@@ -23,10 +23,10 @@ impl LommelSeeliger {
 impl Brdf for LommelSeeliger {
     #[inline]
     fn eval(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        let s = wo.z.max(0.0) + wi.z.max(0.0);
-        if s <= 0.0 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
+        let s = wo.z + wi.z;
         self.albedo / (4.0 * PI * s)
     }
 }

@@ -26,10 +26,10 @@ impl McEwen {
 impl Brdf for McEwen {
     #[inline]
     fn eval(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        let s = wo.z.max(0.0) + wi.z.max(0.0);
-        if s <= 0.0 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
+        let s = wo.z + wi.z;
         let phase_deg = wo.dot(wi).clamp(-1.0, 1.0).acos().to_degrees();
         let beta = (-phase_deg / 60.0).exp();
         self.albedo * FRAC_1_PI * ((1.0 - beta) + 2.0 * beta / s)

@@ -3,13 +3,17 @@
 //! Every model works in a local shading frame whose `z` axis is the surface normal; directions
 //! point away from the surface (`wo` toward the viewer or the previous vertex, `wi` toward the
 //! light). Adding a model is one new file plus one arm in [`BrdfSpec::build`].
+//!
+//! Each model owns its hemisphere test: `f_r = 0` unless `wo.z > 0` and `wi.z > 0`, and
+//! [`Brdf::sample`] returns `None` below the horizon. A sample carries everything the path
+//! tracer needs ([`BrdfSample`], as pbrt-v4's `BSDFSample`), so a bounce costs one evaluation
+//! of the model; [`Brdf::eval`] and [`Brdf::pdf`] remain for next-event estimation and tests.
+//! The warps the models sample with are in [`crate::sampling`].
 
 pub mod lambert;
 pub mod lommel_seeliger;
 pub mod mcewen;
 pub mod principled;
-
-use std::f32::consts::{FRAC_1_PI, PI};
 
 use glam::{Vec2, Vec3A};
 use serde::{Deserialize, Serialize};
@@ -19,20 +23,59 @@ pub use lommel_seeliger::LommelSeeliger;
 pub use mcewen::McEwen;
 pub use principled::Principled;
 
+use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf};
+
+/// A direction drawn by [`Brdf::sample`], with the model's value and density there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BrdfSample {
+    /// The sampled direction toward the light, local frame, `wi.z > 0`.
+    pub wi: Vec3A,
+    /// `f_r(wo, wi)` (1/sr), the same number [`Brdf::eval`] returns.
+    pub value: f32,
+    /// Density per solid angle of `wi`, the same number [`Brdf::pdf`] returns; `> 0`.
+    pub pdf: f32,
+    /// The Monte Carlo weight `f_r · cos θi / pdf` a path's throughput is multiplied by.
+    pub weight: f32,
+}
+
+impl BrdfSample {
+    /// A sample of `wi` with value `value` and density `pdf`; `None` when `wi` is at or below
+    /// the horizon or the density is not positive (a direction that cannot be weighted).
+    #[inline]
+    pub fn new(wi: Vec3A, value: f32, pdf: f32) -> Option<BrdfSample> {
+        (wi.z > 0.0 && pdf > 0.0).then(|| BrdfSample {
+            wi,
+            value,
+            pdf,
+            weight: value * wi.z / pdf,
+        })
+    }
+}
+
 /// A reciprocal BRDF with importance sampling.
 pub trait Brdf: Send + Sync {
-    /// The BRDF value `f_r(wo, wi)` (1/sr), both directions in the local frame with `z > 0`.
+    /// The BRDF value `f_r(wo, wi)` (1/sr), directions in the local frame; 0 unless both
+    /// `wo.z > 0` and `wi.z > 0`.
     fn eval(&self, wo: Vec3A, wi: Vec3A) -> f32;
 
-    /// Density (per solid angle) with which [`Brdf::sample`] returns `wi`.
-    fn pdf(&self, _wo: Vec3A, wi: Vec3A) -> f32 {
+    /// Density (per solid angle) with which [`Brdf::sample`] returns `wi`; 0 when `wo` is below
+    /// the horizon (nothing is sampled there). The default is that of cosine sampling.
+    fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
+        if wo.z <= 0.0 {
+            return 0.0;
+        }
         cosine_hemisphere_pdf(wi)
     }
 
-    /// Draws `wi` for `wo` from two uniform numbers; `None` when the draw falls below the
-    /// horizon. The default is cosine-weighted sampling, a good match for diffuse models.
-    fn sample(&self, _wo: Vec3A, u: Vec2) -> Option<Vec3A> {
-        Some(cosine_hemisphere(u))
+    /// Draws `wi` for `wo` from two uniform numbers, with `f_r` and the density there; `None`
+    /// when `wo` is below the horizon or the draw falls below it. The default is cosine-weighted
+    /// sampling, a good match for diffuse models.
+    fn sample(&self, wo: Vec3A, u: Vec2) -> Option<BrdfSample> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        let wi = cosine_hemisphere(u);
+        BrdfSample::new(wi, self.eval(wo, wi), cosine_hemisphere_pdf(wi))
     }
 }
 
@@ -131,73 +174,6 @@ impl BrdfSpec {
                 specular as f32,
             )),
         }
-    }
-}
-
-/// Cosine-weighted direction on the upper hemisphere (Malley's method, concentric disc map).
-#[inline]
-pub fn cosine_hemisphere(u: Vec2) -> Vec3A {
-    let d = concentric_disc(u);
-    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
-    Vec3A::new(d.x, d.y, z)
-}
-
-/// Density of [`cosine_hemisphere`].
-#[inline]
-pub fn cosine_hemisphere_pdf(wi: Vec3A) -> f32 {
-    wi.z.max(0.0) * FRAC_1_PI
-}
-
-/// Shirley–Chiu concentric map of the unit square onto the unit disc.
-#[inline]
-pub fn concentric_disc(u: Vec2) -> Vec2 {
-    let o = 2.0 * u - Vec2::ONE;
-    if o.x == 0.0 && o.y == 0.0 {
-        return Vec2::ZERO;
-    }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, PI / 4.0 * (o.y / o.x))
-    } else {
-        (o.y, PI / 2.0 - PI / 4.0 * (o.x / o.y))
-    };
-    Vec2::new(r * theta.cos(), r * theta.sin())
-}
-
-/// An orthonormal frame around a unit normal (Duff et al. 2017, branchless).
-#[derive(Clone, Copy, Debug)]
-pub struct Frame {
-    /// Tangent.
-    pub s: Vec3A,
-    /// Bitangent.
-    pub t: Vec3A,
-    /// Normal.
-    pub n: Vec3A,
-}
-
-impl Frame {
-    /// The frame whose `z` is `n`.
-    #[inline]
-    pub fn new(n: Vec3A) -> Frame {
-        let sign = 1.0f32.copysign(n.z);
-        let a = -1.0 / (sign + n.z);
-        let b = n.x * n.y * a;
-        Frame {
-            s: Vec3A::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
-            t: Vec3A::new(b, sign + n.y * n.y * a, -n.y),
-            n,
-        }
-    }
-
-    /// World → local.
-    #[inline]
-    pub fn to_local(&self, v: Vec3A) -> Vec3A {
-        Vec3A::new(v.dot(self.s), v.dot(self.t), v.dot(self.n))
-    }
-
-    /// Local → world.
-    #[inline]
-    pub fn to_world(&self, v: Vec3A) -> Vec3A {
-        v.x * self.s + v.y * self.t + v.z * self.n
     }
 }
 

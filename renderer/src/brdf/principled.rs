@@ -8,13 +8,16 @@
 //!   `F0 = lerp(0.08·specular, c, metallic)`: `f = D·G·F / (4 μ0 μ)`, `α = roughness²`.
 //!
 //! Sampling mixes cosine-weighted directions (diffuse) with GGX visible-normal sampling
-//! (Heitz 2018) for the specular lobe.
+//! (Heitz 2018, [`crate::sampling::ggx_visible_normal`]) for the specular lobe, choosing the
+//! specular lobe with probability `P_s`:
+//! `pdf(ωi) = P_s·G1(ωo)·D(h) / (4 μ) + (1 − P_s)·μ0/π`, `h = normalize(ωo + ωi)`.
 
 use std::f32::consts::{FRAC_1_PI, PI};
 
 use glam::{Vec2, Vec3A};
 
-use super::{Brdf, cosine_hemisphere, cosine_hemisphere_pdf};
+use super::{Brdf, BrdfSample};
+use crate::sampling::{cosine_hemisphere, cosine_hemisphere_pdf, ggx_visible_normal};
 
 /// Principled (Disney) BRDF, grey-level.
 #[derive(Clone, Copy, Debug)]
@@ -25,6 +28,16 @@ pub struct Principled {
     f0: f32,
     alpha: f32,
     specular_probability: f32,
+}
+
+/// The terms of one (ωo, ωi) pair that both the value and the density use.
+struct HalfVector {
+    /// `h = normalize(ωo + ωi)`.
+    h: Vec3A,
+    /// GGX `D(h)`.
+    d: f32,
+    /// Smith `G1(ωo)`.
+    g1_o: f32,
 }
 
 impl Principled {
@@ -64,34 +77,40 @@ impl Principled {
         2.0 / (1.0 + (1.0 + self.alpha * self.alpha * tan2).sqrt())
     }
 
+    /// The shared terms; both directions above the horizon.
     #[inline]
-    fn specular_pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        let h = (wo + wi).normalize_or_zero();
-        if h.z <= 0.0 || wo.z <= 0.0 {
-            return 0.0;
+    fn half_vector(&self, wo: Vec3A, wi: Vec3A) -> HalfVector {
+        let h = (wo + wi).normalize();
+        HalfVector {
+            h,
+            d: self.ggx_d(h),
+            g1_o: self.smith_g1(wo),
         }
-        self.smith_g1(wo) * self.ggx_d(h) / (4.0 * wo.z)
     }
 
-    /// Samples a visible GGX normal for `wo` (Heitz 2018, isotropic).
+    /// `f_r` from the shared terms; both directions above the horizon.
     #[inline]
-    fn sample_visible_normal(&self, wo: Vec3A, u: Vec2) -> Vec3A {
-        let a = self.alpha;
-        let vh = Vec3A::new(a * wo.x, a * wo.y, wo.z).normalize();
-        let lensq = vh.x * vh.x + vh.y * vh.y;
-        let t1 = if lensq > 0.0 {
-            Vec3A::new(-vh.y, vh.x, 0.0) / lensq.sqrt()
-        } else {
-            Vec3A::X
-        };
-        let t2 = vh.cross(t1);
-        let r = u.x.sqrt();
-        let phi = 2.0 * PI * u.y;
-        let p1 = r * phi.cos();
-        let s = 0.5 * (1.0 + vh.z);
-        let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
-        let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
-        Vec3A::new(a * nh.x, a * nh.y, nh.z.max(1e-6)).normalize()
+    fn value(&self, wo: Vec3A, wi: Vec3A, m: &HalfVector) -> f32 {
+        let cos_d = wi.dot(m.h);
+        let fl = schlick_weight(wi.z);
+        let fv = schlick_weight(wo.z);
+        let fd90 = 0.5 + 2.0 * self.roughness * cos_d * cos_d;
+        let diffuse = (1.0 - self.metallic)
+            * self.base_color
+            * FRAC_1_PI
+            * (1.0 + (fd90 - 1.0) * fl)
+            * (1.0 + (fd90 - 1.0) * fv);
+        let fresnel = self.f0 + (1.0 - self.f0) * schlick_weight(cos_d);
+        let specular = m.d * self.smith_g1(wi) * m.g1_o * fresnel / (4.0 * wi.z * wo.z);
+        diffuse + specular
+    }
+
+    /// The sampling density from the shared terms; both directions above the horizon.
+    #[inline]
+    fn density(&self, wo: Vec3A, wi: Vec3A, m: &HalfVector) -> f32 {
+        let p = self.specular_probability;
+        let specular = m.g1_o * m.d / (4.0 * wo.z);
+        p * specular + (1.0 - p) * cosine_hemisphere_pdf(wi)
     }
 }
 
@@ -107,36 +126,31 @@ impl Brdf for Principled {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
-        let h = (wo + wi).normalize();
-        let cos_d = wi.dot(h);
-        let fl = schlick_weight(wi.z);
-        let fv = schlick_weight(wo.z);
-        let fd90 = 0.5 + 2.0 * self.roughness * cos_d * cos_d;
-        let diffuse = (1.0 - self.metallic)
-            * self.base_color
-            * FRAC_1_PI
-            * (1.0 + (fd90 - 1.0) * fl)
-            * (1.0 + (fd90 - 1.0) * fv);
-        let fresnel = self.f0 + (1.0 - self.f0) * schlick_weight(cos_d);
-        let specular =
-            self.ggx_d(h) * self.smith_g1(wi) * self.smith_g1(wo) * fresnel / (4.0 * wi.z * wo.z);
-        diffuse + specular
+        self.value(wo, wi, &self.half_vector(wo, wi))
     }
 
     fn pdf(&self, wo: Vec3A, wi: Vec3A) -> f32 {
-        let p = self.specular_probability;
-        p * self.specular_pdf(wo, wi) + (1.0 - p) * cosine_hemisphere_pdf(wi)
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return 0.0;
+        }
+        self.density(wo, wi, &self.half_vector(wo, wi))
     }
 
-    fn sample(&self, wo: Vec3A, u: Vec2) -> Option<Vec3A> {
+    fn sample(&self, wo: Vec3A, u: Vec2) -> Option<BrdfSample> {
+        if wo.z <= 0.0 {
+            return None;
+        }
         let p = self.specular_probability;
         let wi = if u.x < p {
-            let u = Vec2::new(u.x / p, u.y);
-            let h = self.sample_visible_normal(wo, u);
+            let h = ggx_visible_normal(wo, self.alpha, Vec2::new(u.x / p, u.y));
             2.0 * wo.dot(h) * h - wo
         } else {
             cosine_hemisphere(Vec2::new((u.x - p) / (1.0 - p), u.y))
         };
-        (wi.z > 0.0).then_some(wi)
+        if wi.z <= 0.0 {
+            return None;
+        }
+        let m = self.half_vector(wo, wi);
+        BrdfSample::new(wi, self.value(wo, wi, &m), self.density(wo, wi, &m))
     }
 }

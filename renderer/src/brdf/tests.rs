@@ -155,10 +155,10 @@ fn pdf_integrates_to_one_and_matches_sample_weights() {
             // The estimator's mean, Σ f cos / pdf / N, converges to the directional albedo.
             let mut est = 0.0f64;
             for k in 0..n {
-                if let Some(wi) = b.sample(wo, cmj(k, n, 77)) {
-                    let p = b.pdf(wo, wi);
+                if let Some(smp) = b.sample(wo, cmj(k, n, 77)) {
+                    let p = b.pdf(wo, smp.wi);
                     assert!(p > 0.0, "{name}: sampled a direction of zero density");
-                    est += (b.eval(wo, wi) * wi.z / p) as f64;
+                    est += (b.eval(wo, smp.wi) * smp.wi.z / p) as f64;
                 }
             }
             est /= n as f64;
@@ -166,6 +166,69 @@ fn pdf_integrates_to_one_and_matches_sample_weights() {
             assert!(
                 (est - exact).abs() < 0.01 * exact + 1e-3,
                 "{name} θo={theta_o}: {est} vs {exact}"
+            );
+        }
+    }
+}
+
+#[test]
+fn samples_carry_the_value_density_and_weight_of_eval_and_pdf() {
+    // `sample` computes f_r and the pdf itself (one evaluation per bounce); they must be the
+    // numbers `eval` and `pdf` give for the same directions.
+    for (name, b) in models() {
+        for &theta_o in &[0.1f32, 0.8, 1.45] {
+            let wo = dir(theta_o, 2.0);
+            let n = 4096;
+            let mut count = 0;
+            for k in 0..n {
+                let Some(smp) = b.sample(wo, cmj(k, n, 31)) else {
+                    continue;
+                };
+                count += 1;
+                assert!(smp.wi.z > 0.0 && smp.pdf > 0.0, "{name}: {smp:?}");
+                assert!((smp.wi.length() - 1.0).abs() < 1e-4, "{name}: {smp:?}");
+                let (f, p) = (b.eval(wo, smp.wi), b.pdf(wo, smp.wi));
+                assert!(
+                    (smp.value - f).abs() <= 1e-5 * f.abs().max(1e-3),
+                    "{name}: value {} vs eval {f}",
+                    smp.value
+                );
+                assert!(
+                    (smp.pdf - p).abs() <= 1e-5 * p.abs().max(1e-3),
+                    "{name}: pdf {} vs {p}",
+                    smp.pdf
+                );
+                let w = f * smp.wi.z / p;
+                assert!(
+                    (smp.weight - w).abs() <= 1e-4 * w.abs().max(1e-3),
+                    "{name}: weight {} vs {w}",
+                    smp.weight
+                );
+            }
+            assert!(
+                count > n / 2,
+                "{name} θo={theta_o}: only {count} of {n} samples"
+            );
+        }
+    }
+}
+
+#[test]
+fn every_model_is_zero_below_the_horizon_and_samples_nothing_there() {
+    let up = dir(0.4, 0.5);
+    let down = Vec3A::new(0.3, 0.1, -0.9).normalize();
+    let flat = Vec3A::new(0.6, 0.8, 0.0);
+    for (name, b) in models() {
+        for (wo, wi) in [(up, down), (down, up), (down, down), (up, flat), (flat, up)] {
+            assert_eq!(b.eval(wo, wi), 0.0, "{name}: f_r({wo}, {wi})");
+            assert_eq!(b.pdf(wo, wi), 0.0, "{name}: pdf({wo}, {wi})");
+        }
+        for k in 0..64 {
+            let u = cmj(k, 64, 3);
+            assert!(b.sample(down, u).is_none(), "{name}: sampled from below");
+            assert!(
+                b.sample(flat, u).is_none(),
+                "{name}: sampled from the horizon"
             );
         }
     }
@@ -261,7 +324,7 @@ fn chi_square_checks_sampling_against_pdf() {
                 (rng >> 40) as f32 / (1u64 << 24) as f32,
                 (rng & 0xff_ffff) as f32 / (1u64 << 24) as f32,
             );
-            if let Some(wi) = b.sample(wo, u) {
+            if let Some(wi) = b.sample(wo, u).map(|smp| smp.wi) {
                 let it = ((wi.z.clamp(0.0, 0.999_999)) * nt as f32) as usize;
                 let phi = wi.y.atan2(wi.x).rem_euclid(2.0 * PI);
                 let ip = ((phi / (2.0 * PI)) * np as f32).min(np as f32 - 1.0) as usize;
@@ -343,7 +406,7 @@ fn chi_square_detects_a_wrong_pdf() {
     assert!((total - 1.0).abs() < 1e-3);
     let mut observed = [0f64; 8];
     for k in 0..80_000u32 {
-        let wi = b.sample(wo, cmj(k, 80_000, 5)).unwrap();
+        let wi = b.sample(wo, cmj(k, 80_000, 5)).unwrap().wi;
         observed[(wi.z * 8.0).min(7.999) as usize] += 1.0;
     }
     let chsq: f64 = observed
