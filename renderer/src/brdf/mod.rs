@@ -103,7 +103,7 @@ pub enum BrdfSpec {
         /// Metallic blend in [0, 1].
         #[serde(default)]
         metallic: f64,
-        /// Dielectric specular level in [0, 1] (`F0 = 0.08·specular`).
+        /// Dielectric specular level in [0, 1]: `F0 = 0.08·specular`, `η = (1 + √F0)/(1 − √F0)`.
         #[serde(default = "half")]
         specular: f64,
     },

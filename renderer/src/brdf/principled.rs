@@ -4,8 +4,17 @@
 //!
 //! - diffuse: `(1 − metallic)·(c/π)·(1 + (F_D90 − 1)(1 − μ0)^5)(1 + (F_D90 − 1)(1 − μ)^5)`,
 //!   `F_D90 = 0.5 + 2·roughness·(ωi·h)²` (includes the retro-reflection lobe);
-//! - specular: GGX `D`, separable Smith masking `G = G1(ωi)·G1(ωo)`, Schlick Fresnel with
-//!   `F0 = lerp(0.08·specular, c, metallic)`: `f = D·G·F / (4 μ0 μ)`, `α = roughness²`.
+//! - specular: GGX `D`, separable Smith masking `G = G1(ωi)·G1(ωo)`:
+//!   `f = D·G·F / (4 μ0 μ)`, `α = max(roughness², 10⁻³)`, with the Fresnel term of both
+//!   references (CONVENTIONS §3; Mitsuba's `principled_fresnel` with no specular tint, Cycles'
+//!   Principled v1 up to the metallic blend):
+//!   `F = (1 − metallic)·F_d(ωi·h, η) + metallic·(c + (1 − c)(1 − ωi·h)^5)`,
+//!   the exact unpolarised dielectric term `F_d` for the dielectric part and Schlick's
+//!   approximation toward the base colour for the metallic part. With `F0 = 0.08·specular`,
+//!   `η = (1 + √F0)/(1 − √F0)` (1.5 at the default 0.5), so `F_d(1, η) = F0`; and with
+//!   `cos θt = √(1 − (1 − cos² θ)/η²)`,
+//!   `F_d = ½[((cos θ − η cos θt)/(cos θ + η cos θt))² + ((cos θt − η cos θ)/(cos θt + η cos θ))²]`
+//!   (0 for η = 1, i.e. `specular = 0`).
 //!
 //! Sampling mixes cosine-weighted directions (diffuse) with GGX visible-normal sampling
 //! (Heitz 2018, [`crate::sampling::ggx_visible_normal`]) for the specular lobe, choosing the
@@ -25,7 +34,8 @@ pub struct Principled {
     base_color: f32,
     roughness: f32,
     metallic: f32,
-    f0: f32,
+    /// Relative index of refraction of the dielectric part, from `specular`.
+    eta: f32,
     alpha: f32,
     specular_probability: f32,
 }
@@ -43,8 +53,11 @@ struct HalfVector {
 impl Principled {
     /// A principled surface; all parameters in [0, 1].
     pub fn new(base_color: f32, roughness: f32, metallic: f32, specular: f32) -> Self {
-        let f0 = (0.08 * specular) * (1.0 - metallic) + base_color * metallic;
-        // Share samples between the lobes roughly by their weight, never starving either.
+        let f0_dielectric = 0.08 * specular;
+        let eta = (1.0 + f0_dielectric.sqrt()) / (1.0 - f0_dielectric.sqrt());
+        // Share samples between the lobes roughly by their weight (the normal-incidence
+        // reflectance of the specular lobe against the diffuse albedo), never starving either.
+        let f0 = f0_dielectric * (1.0 - metallic) + base_color * metallic;
         let diffuse_weight = (1.0 - metallic) * base_color;
         let specular_weight = f0.max(0.02);
         let specular_probability =
@@ -53,7 +66,7 @@ impl Principled {
             base_color,
             roughness,
             metallic,
-            f0,
+            eta,
             alpha: (roughness * roughness).max(1e-3),
             specular_probability,
         }
@@ -100,7 +113,9 @@ impl Principled {
             * FRAC_1_PI
             * (1.0 + (fd90 - 1.0) * fl)
             * (1.0 + (fd90 - 1.0) * fv);
-        let fresnel = self.f0 + (1.0 - self.f0) * schlick_weight(cos_d);
+        let c = self.base_color;
+        let fresnel = (1.0 - self.metallic) * fresnel_dielectric(cos_d, self.eta)
+            + self.metallic * (c + (1.0 - c) * schlick_weight(cos_d));
         let specular = m.d * self.smith_g1(wi) * m.g1_o * fresnel / (4.0 * wi.z * wo.z);
         diffuse + specular
     }
@@ -119,6 +134,20 @@ fn schlick_weight(c: f32) -> f32 {
     let m = (1.0 - c).clamp(0.0, 1.0);
     let m2 = m * m;
     m2 * m2 * m
+}
+
+/// The unpolarised Fresnel reflectance of a dielectric of relative index `eta ≥ 1` for light
+/// arriving from outside at `cos θ = cos_i ∈ [0, 1]` (formula in the module doc).
+#[inline]
+fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
+    if eta == 1.0 {
+        return 0.0;
+    }
+    let cos_i = cos_i.clamp(0.0, 1.0);
+    let cos_t = (1.0 - (1.0 - cos_i * cos_i) / (eta * eta)).max(0.0).sqrt();
+    let a_s = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let a_p = (cos_t - eta * cos_i) / (cos_t + eta * cos_i);
+    0.5 * (a_s * a_s + a_p * a_p)
 }
 
 impl Brdf for Principled {
@@ -152,5 +181,40 @@ impl Brdf for Principled {
         }
         let m = self.half_vector(wo, wi);
         BrdfSample::new(wi, self.value(wo, wi, &m), self.density(wo, wi, &m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dielectric_fresnel_has_its_known_values() {
+        // η = 1.5 at the default specular 0.5: F(1) = 0.04, F(0) = 1, and at 60° incidence
+        // F = 0.0892 (s: 0.1766, p: 0.0018, from Snell and Fresnel's equations).
+        let p = Principled::new(0.5, 0.5, 0.0, 0.5);
+        assert!((p.eta - 1.5).abs() < 1e-5, "{}", p.eta);
+        assert!((fresnel_dielectric(1.0, 1.5) - 0.04).abs() < 1e-6);
+        assert!((fresnel_dielectric(0.0, 1.5) - 1.0).abs() < 1e-6);
+        let cos_t = (1.0f32 - 0.75 / 2.25).sqrt();
+        let rs = ((0.5 - 1.5 * cos_t) / (0.5 + 1.5 * cos_t)).powi(2);
+        let rp = ((cos_t - 0.75) / (cos_t + 0.75)).powi(2);
+        assert!((rs - 0.1766).abs() < 1e-4 && (rp - 0.0018).abs() < 1e-4);
+        assert!((fresnel_dielectric(0.5, 1.5) - 0.0892).abs() < 1e-4);
+        assert!((fresnel_dielectric(0.5, 1.5) - 0.5 * (rs + rp)).abs() < 1e-6);
+        // F0 = 0.08·specular at normal incidence for every specular level; 0 when index matched.
+        for &spec in &[0.1f32, 0.5, 1.0] {
+            let eta = Principled::new(0.5, 0.5, 0.0, spec).eta;
+            assert!((fresnel_dielectric(1.0, eta) - 0.08 * spec).abs() < 1e-6);
+        }
+        assert_eq!(Principled::new(0.5, 0.5, 0.0, 0.0).eta, 1.0);
+        assert_eq!(fresnel_dielectric(0.3, 1.0), 0.0);
+        // Monotone from F0 to 1 toward grazing.
+        let mut last = 0.0;
+        for k in 0..=100 {
+            let f = fresnel_dielectric(1.0 - k as f32 / 100.0, 1.5);
+            assert!(f >= last - 1e-7, "not monotone at {k}");
+            last = f;
+        }
     }
 }

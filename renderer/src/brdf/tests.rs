@@ -75,9 +75,11 @@ fn directional_albedo_is_at_most_one() {
     // albedo 1 by their definition, and are held to their known excess instead:
     // - Burley's diffuse has a retro-reflection boost toward grazing angles and the specular
     //   lobe is added on top of it, so a dielectric reflects more than it receives at grazing
-    //   view: measured 1.043 at normal view and 1.186 at θo = 1.5 for base_color = 1, 1.084 for
-    //   0.9 (the same model as Blender ≤ 3.x and Mitsuba's `principled`). The metallic lobe
-    //   alone conserves energy. Bounds are those maxima plus a margin of 0.01.
+    //   view: measured 1.043 at normal view and 1.188 at θo = 1.5 for base_color = 1, 1.086 for
+    //   0.9, 1.087 for 0.9 smooth at θo = 1.3 (the same model as Blender ≤ 3.x and Mitsuba's
+    //   `principled`; the exact dielectric Fresnel adds 0.002 to Schlick's 1.186 and 1.084).
+    //   The metallic lobe alone conserves energy. The bounds (unchanged) are 0.003 to 0.009
+    //   above these maxima.
     // - McEwen's lunar-Lambert term 2β/(μ0+μ) reflects 1.085ρ at normal view, more at grazing.
     let bounded: Vec<(&str, Box<dyn Brdf>, f64)> = vec![
         ("lambert", Box::new(Lambert::new(1.0)), 1.0),
