@@ -12,11 +12,11 @@ use std::time::Instant;
 
 use glam::{DVec3, Vec3A};
 use rayon::prelude::*;
-use renderer::brdf::{BrdfSpec, Frame, cosine_hemisphere};
+use renderer::brdf::BrdfSpec;
 use renderer::geometry::bvh::to_f32;
 use renderer::geometry::{MeshBvh, TriMesh};
 use renderer::integrator::{Layers, RayStats, render};
-use renderer::sampling::PixelSampler;
+use renderer::sampling::{Frame, PixelSampler, cosine_hemisphere};
 use renderer::scene::{CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
