@@ -18,7 +18,7 @@ For every scene of `validation/scenes/`:
 It prints a table, writes `OUT/summary.json` and `OUT/summary.md`, ends with the line
 `scenes: N passed, M failed` and exits 1 if any scene failed, 2 on an error.
 
-Scenes whose mesh is missing (the shared shapes are not beside the repository) are skipped and
+Scenes whose mesh is missing (scenes/shapes incomplete) are skipped and
 named; under CI (`CI` set) a skipped scene is a failure, since there all must run.
 """
 

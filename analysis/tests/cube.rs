@@ -416,7 +416,7 @@ fn real_pairs_project_radially() {
     }
 }
 
-/// The whole cube on the real models (only with SHAPECUBE_SHAPES_DIR).
+/// The whole cube on the real models.
 #[test]
 fn real_cube_builds_closed_and_positive() {
     let Some(dir) = shapes_dir() else { return };

@@ -3,7 +3,7 @@
 //! the same kinds and numbers of rays with no shading, sampling of BRDFs, sensor or I/O.
 //!
 //! Run with `cargo bench -p renderer --bench render`. It reads `itokawa.obj` from
-//! `SHAPECUBE_SHAPES_DIR` (default `../shared/shapes`), or renders the built-in Itokawa analog
+//! `SHAPECUBE_SHAPES_DIR` (default: the project's `scenes/shapes`), or renders the built-in Itokawa analog
 //! when that is missing. Prints medians over repeated runs (the machines are noisy) and the
 //! ratio render / traversal.
 
@@ -164,7 +164,7 @@ fn main() {
     let shapes = std::env::var_os("SHAPECUBE_SHAPES_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/shapes"))
+            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/shapes"))
         });
     let obj = shapes.join("itokawa.obj");
     let (body, label) = if obj.is_file() {

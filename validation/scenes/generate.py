@@ -3,7 +3,7 @@
 
 Spheres: Lambert and Lommel-Seeliger at phase 0, 45, 90, 135°, the sphere a little off the
 boresight and the Sun at varied azimuths, so that image orientation and the azimuth convention
-are exercised, not only the reflectance. Meshes: Itokawa, 67P and Eros from the shared shapes,
+are exercised, not only the reflectance. Meshes: Itokawa, 67P and Eros from the shape models the project carries (scenes/shapes),
 at phase 0 and 60°, Lambert and Principled, direct-only (max_bounces = 1) and with 3 bounces.
 Cameras aim at an explicit look_at (the origin), so neither side needs the centre of mass.
 
@@ -26,7 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "mitsuba"))
 from scene import Camera, read_obj  # noqa: E402
 
-SHAPES = "../../../shared/shapes"  # relative to this folder: <repo>/../shared/shapes
+SHAPES = "../../scenes/shapes"  # relative to this folder: the models the project carries
 SHAPES_DIR = (HERE / SHAPES).resolve()
 
 FILL = 0.92  # fraction of the image the body's outline spans
@@ -143,7 +143,7 @@ def main():
                         (phase, az),
                         MESH_SPP_DIRECT if bounces == 1 else MESH_SPP_BOUNCE,
                         bounces,
-                        f"{body} (shared shape model, face normals), {model}, phase {phase} deg, "
+                        f"{body} (shape model the project carries, face normals), {model}, phase {phase} deg, "
                         + ("direct light only." if bounces == 1 else "up to 3 bounces (self-illumination)."),
                     )
 
