@@ -163,9 +163,7 @@ fn primary_hits_only(body: &ShapeSpec) {
 fn main() {
     let shapes = std::env::var_os("SHAPECUBE_SHAPES_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/shapes"))
-        });
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes/shapes")));
     let obj = shapes.join("itokawa.obj");
     let (body, label) = if obj.is_file() {
         (

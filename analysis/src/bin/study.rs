@@ -104,15 +104,17 @@ fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The `--only L-R-C,...` selection, if given.
+fn parse_only(text: Option<&str>) -> anyhow::Result<Option<Vec<[u8; 3]>>> {
+    text.map(parse_coords)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!("--only: {e}"))
+}
+
 fn run(args: RunArgs) -> anyhow::Result<()> {
     set_threads(args.threads)?;
     let spec = StudySpec::load(&args.spec)?;
-    let only = args
-        .only
-        .as_deref()
-        .map(parse_coords)
-        .transpose()
-        .map_err(|e| anyhow::anyhow!("--only: {e}"))?;
+    let only = parse_only(args.only.as_deref())?;
     let views = args
         .views
         .as_deref()
@@ -195,12 +197,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
 
 fn cube(args: CubeArgs) -> anyhow::Result<()> {
     set_threads(args.threads)?;
-    let only = args
-        .only
-        .as_deref()
-        .map(parse_coords)
-        .transpose()
-        .map_err(|e| anyhow::anyhow!("--only: {e}"))?;
+    let only = parse_only(args.only.as_deref())?;
     let study = StudySpec::load(&args.spec)?;
     let shapes = args.shapes.clone().or_else(|| study.shapes_dir(&args.spec));
     let spec = study.cube;

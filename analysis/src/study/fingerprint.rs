@@ -24,6 +24,7 @@ mod tests {
         // FNV-1a test vectors.
         assert_eq!(fnv64(b""), "cbf29ce484222325");
         assert_eq!(fnv64(b"a"), "af63dc4c8601ec8c");
+        assert_eq!(fnv64(b"foobar"), "85944171f73967e8");
         let a = of_json(&serde_json::json!({"spp": 16, "view": "x"}));
         let b = of_json(&serde_json::json!({"spp": 17, "view": "x"}));
         assert_ne!(a, b);

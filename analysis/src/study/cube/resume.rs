@@ -18,13 +18,7 @@ use super::spec::CubeSpec;
 /// code changes the models, so that resumed runs rebuild them.
 pub const RECIPE_VERSION: u32 = 5;
 
-/// 64-bit FNV-1a of `bytes`, as 16 hex digits.
-pub fn fnv64(bytes: &[u8]) -> String {
-    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
-        (h ^ b as u64).wrapping_mul(0x100_0000_01b3)
-    });
-    format!("{h:016x}")
-}
+pub use crate::study::fingerprint::fnv64;
 
 /// The recipe hash of model `m`; `fingerprints[i]` is the content fingerprint of base `i`.
 pub fn recipe_hash(spec: &CubeSpec, fingerprints: &[String], m: &ModelPlan) -> String {
@@ -77,17 +71,4 @@ pub fn previous_sheet_hash(path: &Path) -> Option<String> {
     let text = std::fs::read_to_string(path).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     v.get("contact_sheet_hash")?.as_str().map(str::to_owned)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fnv64_matches_the_reference_values() {
-        // Published FNV-1a 64-bit test vectors.
-        assert_eq!(fnv64(b""), "cbf29ce484222325");
-        assert_eq!(fnv64(b"a"), "af63dc4c8601ec8c");
-        assert_eq!(fnv64(b"foobar"), "85944171f73967e8");
-    }
 }
