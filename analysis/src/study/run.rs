@@ -163,27 +163,8 @@ pub fn run_study(
         }
     })?;
     let cube_seconds = t0.elapsed().as_secs_f64();
-    let models: Vec<&ModelRecord> = match &opts.only {
-        Some(only) => {
-            let missing: Vec<String> = only
-                .iter()
-                .filter(|c| !cube.models.iter().any(|m| &m.coords == *c))
-                .map(|c| format!("{}-{}-{}", c[0], c[1], c[2]))
-                .collect();
-            if !missing.is_empty() {
-                return Err(crate::AnalysisError::Invalid(format!(
-                    "--only: the cube has no model at {} (it has {} models)",
-                    missing.join(", "),
-                    cube.models.len()
-                )));
-            }
-            cube.models
-                .iter()
-                .filter(|m| only.contains(&m.coords))
-                .collect()
-        }
-        None => cube.models.iter().collect(),
-    };
+    // With `only`, the builder has built (and reports) just those models.
+    let models: Vec<&ModelRecord> = cube.models.iter().collect();
     let jobs: Vec<ImageJob> = models
         .iter()
         .flat_map(|m| views.iter().map(|&v| ImageJob::new(m, &cube_dir, v, &plan)))
