@@ -26,7 +26,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 
 use crate::error::{AnalysisError, Result};
-use crate::image_io::Image;
+use crate::image_io::{Image, centre_of_brightness};
 
 /// Options of a comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -114,22 +114,16 @@ fn blank_reference() -> AnalysisError {
     AnalysisError::Invalid("the reference image has no light in the compared region".into())
 }
 
-/// Centre of brightness `[u, v]` (pixel centres at `i + 0.5`) over pixels where `keep` holds.
+/// Centre of brightness `[u, v]` (pixel centres at `i + 0.5`) over pixels where `keep` holds
+/// ([`centre_of_brightness`]).
 fn cob(v: &Image, keep: &dyn Fn(usize) -> bool) -> Option<[f64; 2]> {
-    let (mut s, mut su, mut sv) = (0.0f64, 0.0f64, 0.0f64);
-    for j in 0..v.height {
-        for i in 0..v.width {
-            let k = j * v.width + i;
-            if !keep(k) {
-                continue;
-            }
-            let x = f64::from(v.data[k]);
-            s += x;
-            su += x * (i as f64 + 0.5);
-            sv += x * (j as f64 + 0.5);
-        }
-    }
-    (s > 0.0).then(|| [su / s, sv / s])
+    let weights = v
+        .data
+        .iter()
+        .enumerate()
+        .map(|(k, &x)| if keep(k) { f64::from(x) } else { 0.0 });
+    let c = centre_of_brightness(v.width, weights);
+    (c.total > 0.0).then_some(c.centre)
 }
 
 /// Nearest-rank percentile `p` (0–100) of `xs` (sorted in place); 0 for an empty slice.

@@ -42,13 +42,29 @@ pub enum AnalysisError {
     /// An output (table, record, plot, report) could not be encoded.
     #[error("{path}: cannot write output: {message}")]
     Output { path: PathBuf, message: String },
-    /// The renderer failed (scene, mesh, or image output): its error names the file.
+    /// The renderer failed (scene, mesh, or image output): its error names the file. Its I/O
+    /// and image errors convert to [`Io`](Self::Io), [`Decode`](Self::Decode),
+    /// [`Unsupported`](Self::Unsupported) and [`Invalid`](Self::Invalid) instead, so their codes
+    /// do not depend on which crate read the file.
     #[error(transparent)]
-    Render(#[from] renderer::RenderError),
+    Render(renderer::RenderError),
 
     /// A method declined to estimate.
     #[error(transparent)]
     Refused(#[from] Refusal),
+}
+
+impl From<renderer::RenderError> for AnalysisError {
+    fn from(e: renderer::RenderError) -> Self {
+        use renderer::RenderError as R;
+        match e {
+            R::Io { path, source } => Self::Io { path, source },
+            R::Decode { path, message } => Self::Decode { path, message },
+            R::Unsupported { path, message } => Self::Unsupported { path, message },
+            R::InvalidImage(message) => Self::Invalid(message),
+            other => Self::Render(other),
+        }
+    }
 }
 
 impl AnalysisError {

@@ -3,7 +3,6 @@
 use std::path::Path;
 use std::process::Command;
 
-use analysis::image_io::{write_exr, write_png};
 use analysis::sphere::lambert_sphere;
 use analysis::{Image, Lighting};
 use serde_json::Value;
@@ -20,8 +19,10 @@ fn sphere_case(dir: &Path, stem: &str, ext: &str, full_scale: f32) -> (f64, f64)
     };
     let path = dir.join(format!("{stem}.{ext}"));
     match ext {
-        "exr" => write_exr(&img, &path).unwrap(),
-        _ => write_png(&img, &path, if full_scale > 255.0 { 16 } else { 8 }).unwrap(),
+        "exr" => img.write_exr(&path).unwrap(),
+        _ => img
+            .write_png(&path, if full_scale > 255.0 { 16 } else { 8 })
+            .unwrap(),
     }
     let f_px = 128.0 / 5f64.to_radians().tan();
     let sidecar = serde_json::json!({
@@ -109,7 +110,7 @@ fn csv_overlay_errors_and_lighting_override() {
     let ball = dir.path().join("ball.png");
     // A blank image with no sidecar: every method says why, no numbers.
     let blank = dir.path().join("blank.png");
-    write_png(&Image::zeros(64, 64), &blank, 8).unwrap();
+    Image::zeros(64, 64).write_png(&blank, 8).unwrap();
     let overlays = dir.path().join("overlays");
     let (ok, stdout, stderr) = run(&[
         ball.to_str().unwrap(),

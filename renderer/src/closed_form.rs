@@ -5,6 +5,10 @@
 //! sphere at a known normal, and `L = E·f_r·μ0`. Each pixel's value is the mean over its area,
 //! integrated here on a fine midpoint grid (much finer where the limb crosses the pixel), a
 //! sampling scheme unrelated to the renderer's.
+//!
+//! This stays separate from `analysis::sphere` on purpose: this module is the renderer's test
+//! oracle (any BRDF, a pinhole camera, area-integrated pixels), that one makes CLS's Lambertian
+//! templates, and neither should change to suit the other.
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -129,14 +133,8 @@ pub fn sphere_image(
     }
 }
 
-/// Centre of brightness `(Σ I·x / Σ I, Σ I·y / Σ I)` over pixel centres.
+/// Centre of brightness `(Σ I·x / Σ I, Σ I·y / Σ I)` over pixel centres: the format layer's
+/// [`centre_of_brightness`](crate::format::image::centre_of_brightness) over `image`.
 pub fn centre_of_brightness<T: Copy + Into<f64>>(image: &[T], width: usize) -> [f64; 2] {
-    let (mut s, mut sx, mut sy) = (0.0, 0.0, 0.0);
-    for (k, &v) in image.iter().enumerate() {
-        let v: f64 = v.into();
-        s += v;
-        sx += v * ((k % width) as f64 + 0.5);
-        sy += v * ((k / width) as f64 + 0.5);
-    }
-    [sx / s, sy / s]
+    crate::format::image::centre_of_brightness(width, image.iter().map(|&v| v.into())).centre
 }

@@ -42,6 +42,25 @@ pub enum RenderError {
         /// What is wrong with it.
         message: String,
     },
+    /// A file exists but could not be decoded as an image.
+    #[error("{path}: cannot decode image: {message}")]
+    Decode {
+        /// The image file.
+        path: PathBuf,
+        /// What the decoder reported.
+        message: String,
+    },
+    /// The image format (extension, channel layout or sample type) is not supported.
+    #[error("{path}: unsupported image: {message}")]
+    Unsupported {
+        /// The image file.
+        path: PathBuf,
+        /// What is not supported.
+        message: String,
+    },
+    /// An image in memory is malformed (size mismatch, empty, NaN pixels, bad bit depth).
+    #[error("invalid image: {0}")]
+    InvalidImage(String),
     /// An image or sidecar could not be encoded.
     #[error("{path}: cannot write output: {message}")]
     Output {

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::error::Result;
-use crate::image_out::{write_exr, write_jpeg, write_png};
+use crate::format::image::{write_radiance_exr, write_sensor_jpeg, write_sensor_png};
 use crate::integrator::{Layers, RayStats, render};
 use crate::scene::{ImageFormat, SceneSpec};
 use crate::sensor::expose;
@@ -99,10 +99,10 @@ pub fn render_world(
         ),
     };
     let json_path = dir.join(format!("{}.json", spec.name));
-    write_exr(&exr_path, &radiance)?;
+    write_radiance_exr(&exr_path, &radiance)?;
     match spec.sensor.format {
-        ImageFormat::Png => write_png(&image_path, &sensor)?,
-        ImageFormat::Jpeg { quality } => write_jpeg(&image_path, &sensor, quality)?,
+        ImageFormat::Png => write_sensor_png(&image_path, &sensor)?,
+        ImageFormat::Jpeg { quality } => write_sensor_jpeg(&image_path, &sensor, quality)?,
     }
     let mut sidecar = Sidecar::new(
         world,

@@ -8,7 +8,7 @@ use std::process::Command;
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
-use renderer::image_out::read_exr_y;
+use renderer::format::image::read_exr;
 use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{ImageFormat, OutputSpec, SceneSpec, SensorSpec, ShapeSpec, SunSpec};
 use renderer::sidecar::Sidecar;
@@ -102,7 +102,8 @@ fn a_render_writes_exr_png_and_a_truthful_sidecar() {
     assert!((sc.bounding_radius_px - r).abs() < 1e-9);
     assert_eq!(sc.files, vec!["a.exr".to_string(), "a.png".to_string()]);
 
-    let (w, h, y) = read_exr_y(&out.join("a.exr")).unwrap();
+    let exr_y = read_exr(&out.join("a.exr")).unwrap();
+    let (w, h, y) = (exr_y.width, exr_y.height, exr_y.data);
     assert_eq!((w, h), (80, 60));
     let peak = y.iter().cloned().fold(0.0f32, f32::max);
     let exr = exr::prelude::read_all_flat_layers_from_file(out.join("a.exr")).unwrap();

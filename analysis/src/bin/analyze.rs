@@ -142,7 +142,7 @@ fn analyse(path: &Path, methods: &[Box<dyn Method>], args: &Args) -> ImageOutcom
     };
     let image = match read_image(path) {
         Ok(img) => img,
-        Err(e) => return failure(e),
+        Err(e) => return failure(e.into()),
     };
     let sidecar = match Sidecar::beside(path) {
         Ok(s) => s.unwrap_or_default(),

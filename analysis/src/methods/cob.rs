@@ -15,7 +15,7 @@
 
 use super::{Context, Estimate, Method};
 use crate::error::Refusal;
-use crate::image_io::Image;
+use crate::image_io::{Image, centre_of_brightness};
 use crate::segment::{body_mask, detect};
 
 /// What CoB and IWC subtract before weighting.
@@ -91,30 +91,21 @@ pub(crate) fn weighted_centroid(
         Background::Raw => (None, None),
     };
     let b = bg.unwrap_or(0.0);
-    let (mut sw, mut sx, mut sy) = (0.0f64, 0.0f64, 0.0f64);
-    for j in 0..image.height {
-        let (mut rw, mut rx) = (0.0f64, 0.0f64);
-        let counts = mask
-            .as_ref()
-            .map(|m| &m[j * image.width..(j + 1) * image.width]);
-        for (i, &x) in image.row(j).iter().enumerate() {
-            if counts.is_some_and(|c| !c[i]) {
-                continue;
-            }
-            let w = (x as f64 - b).max(0.0).powi(power);
-            rw += w;
-            rx += w * (i as f64 + 0.5);
+    let weights = image.data.iter().enumerate().map(|(k, &x)| {
+        if mask.as_ref().is_some_and(|m| !m[k]) {
+            0.0
+        } else {
+            (x as f64 - b).max(0.0).powi(power)
         }
-        sw += rw;
-        sx += rx;
-        sy += rw * (j as f64 + 0.5);
-    }
+    });
+    let c = centre_of_brightness(image.width, weights);
+    let (sw, [u, v]) = (c.total, c.centre);
     if sw.is_nan() || sw <= 0.0 {
         return Err(Refusal::Blank);
     }
     Ok(Estimate {
-        u: sx / sw,
-        v: sy / sw,
+        u,
+        v,
         radius_px: None,
         background: bg,
     })

@@ -1,0 +1,10 @@
+//! The file formats shapecube writes and reads, in one place: the renderer writes them and the
+//! analysis (and every tool) reads them through the same code.
+//!
+//! * [`image`]: the single-channel f32 [`Image`](image::Image), one reader and one writer per
+//!   format (PNG 8/16-bit, JPEG, OpenEXR), the renderer's radiance EXR and sensor PNG/JPEG, and
+//!   the centre-of-brightness sum every crate uses.
+//! * The ground-truth sidecar is [`crate::sidecar`] (CONVENTIONS §5): one schema, written by the
+//!   renderer and read leniently by everyone.
+
+pub mod image;
