@@ -138,7 +138,14 @@ pub fn sun_from_phase_azimuth(
     phase_deg: f64,
     azimuth_deg: f64,
 ) -> DVec3 {
-    let [x, y, z] = camera.line_of_sight_frame(com);
+    sun_in_frame(camera.line_of_sight_frame(com), phase_deg, azimuth_deg)
+}
+
+/// The unit Sun vector of phase `α` and azimuth `az` in the frame `[x, y, z]` (`z` the line of
+/// sight, `x`, `y` along image +u, +v): `s = cos α·(−z) + sin α·(cos az·x − sin az·y)`. With
+/// the camera's own axes (`[X, Y, Z]`) this is the Sun in the camera frame, as the analysis's
+/// `Lighting` gives it; [`sun_from_phase_azimuth`] uses the line-of-sight frame.
+pub fn sun_in_frame([x, y, z]: [DVec3; 3], phase_deg: f64, azimuth_deg: f64) -> DVec3 {
     let (a, az) = (phase_deg.to_radians(), azimuth_deg.to_radians());
     (a.cos() * -z + a.sin() * (az.cos() * x - az.sin() * y)).normalize()
 }

@@ -20,6 +20,7 @@ pub mod sampling;
 pub mod scene;
 pub mod sensor;
 pub mod sidecar;
+pub mod threads;
 pub mod world;
 
 pub use error::{RenderError, Result};

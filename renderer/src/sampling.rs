@@ -29,19 +29,31 @@ use std::f32::consts::{FRAC_1_PI, PI};
 
 use glam::{Vec2, Vec3A};
 
-/// A 64-bit finaliser (SplitMix64) used to derive independent streams.
+/// SplitMix64's increment, `γ = 2⁶⁴/φ` (the golden ratio), rounded to odd.
+pub const SPLITMIX64_GAMMA: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// The SplitMix64 finaliser alone: a bijective 64-bit hash (Stafford's "Mix13" variant),
+/// `z ← (z ⊕ z≫30)·c1; z ← (z ⊕ z≫27)·c2; z ⊕ z≫31`. The geometry's noise hashes with it.
 #[inline]
-pub fn mix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+pub fn splitmix64_finalise(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
     z ^ (z >> 31)
 }
 
-/// Hashes a seed and a list of integers into one 64-bit value.
+/// One SplitMix64 step from state `z`: adds the increment [`SPLITMIX64_GAMMA`], then
+/// [`splitmix64_finalise`]s. The pixel sampler derives its independent streams with it.
+#[inline]
+pub fn splitmix64_step(z: u64) -> u64 {
+    splitmix64_finalise(z.wrapping_add(SPLITMIX64_GAMMA))
+}
+
+/// Hashes a seed and a list of integers into one 64-bit value by [`splitmix64_step`]s.
 #[inline]
 pub fn hash(seed: u64, parts: &[u64]) -> u64 {
-    parts.iter().fold(mix64(seed), |h, &p| mix64(h ^ p))
+    parts
+        .iter()
+        .fold(splitmix64_step(seed), |h, &p| splitmix64_step(h ^ p))
 }
 
 /// The sampler for one pixel: samples `index` of `count` in each dimension pair.
@@ -258,6 +270,14 @@ impl Frame {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn splitmix64_matches_the_reference_sequence() {
+        // Vigna's splitmix64.c from state 0: the first two outputs.
+        assert_eq!(splitmix64_step(0), 0xe220_a839_7b1d_cdaf);
+        assert_eq!(splitmix64_step(SPLITMIX64_GAMMA), 0x6e78_9e6a_a1b9_65f4);
+        assert_eq!(splitmix64_finalise(SPLITMIX64_GAMMA), splitmix64_step(0));
+    }
 
     #[test]
     fn cmj_is_stratified_in_both_projections() {

@@ -95,13 +95,7 @@ fn main() -> ExitCode {
 }
 
 fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
-    if let Some(n) = threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
-            .build_global()
-            .context("cannot set up the thread pool")?;
-    }
-    Ok(())
+    renderer::threads::set_global(threads).map_err(anyhow::Error::msg)
 }
 
 fn run(args: RunArgs) -> anyhow::Result<()> {

@@ -45,12 +45,8 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    if let Some(n) = args.threads
-        && let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n as usize)
-            .build_global()
-    {
-        eprintln!("error: cannot start {n} threads: {e}");
+    if let Err(e) = renderer::threads::set_global(args.threads.map(|n| n as usize)) {
+        eprintln!("error: {e}");
         return ExitCode::FAILURE;
     }
     let mut failures = 0;

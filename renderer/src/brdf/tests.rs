@@ -321,7 +321,7 @@ fn chi_square_checks_sampling_against_pdf() {
         let mut observed = vec![0f64; nt * np];
         let mut rng = 0x1234_5678_9abc_def0u64;
         for _ in 0..samples {
-            rng = crate::sampling::mix64(rng);
+            rng = crate::sampling::splitmix64_step(rng);
             let u = Vec2::new(
                 (rng >> 40) as f32 / (1u64 << 24) as f32,
                 (rng & 0xff_ffff) as f32 / (1u64 << 24) as f32,

@@ -304,7 +304,7 @@ pub fn apply_detail(mesh: &TriMesh, spec: &DetailSpec, seed: u64) -> TriMesh {
     };
     let (c, b) = (&spec.craters, &spec.boulders);
     let rough = spec.roughness;
-    let noise_seed = super::noise::mix64(seed ^ 0x5EED);
+    let noise_seed = crate::sampling::splitmix64_finalise(seed ^ 0x5EED);
     let heights: Vec<f64> = m
         .vertices
         .par_iter()

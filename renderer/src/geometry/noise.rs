@@ -6,6 +6,8 @@
 
 use glam::DVec3;
 
+use crate::sampling::{SPLITMIX64_GAMMA, splitmix64_finalise};
+
 /// SplitMix64: a fast 64-bit generator with a full period; adequate for placing craters.
 #[derive(Clone, Debug)]
 pub struct SplitMix64(u64);
@@ -20,8 +22,8 @@ impl SplitMix64 {
 
     /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        mix64(self.0)
+        self.0 = self.0.wrapping_add(SPLITMIX64_GAMMA);
+        splitmix64_finalise(self.0)
     }
 
     /// Uniform in `[0, 1)` with 53 random bits.
@@ -55,14 +57,6 @@ impl SplitMix64 {
     }
 }
 
-/// The SplitMix64 finaliser: a bijective 64-bit hash.
-#[inline]
-pub fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// Seeded 3-D gradient (Perlin-type) noise in about `[-1, 1]`, smooth (C² quintic fade).
 pub fn gradient_noise(seed: u64, p: DVec3) -> f64 {
     let cell = p.floor();
@@ -71,8 +65,8 @@ pub fn gradient_noise(seed: u64, p: DVec3) -> f64 {
     let fade = |t: f64| t * t * t * (t * (t * 6.0 - 15.0) + 10.0);
     let (u, v, w) = (fade(f.x), fade(f.y), fade(f.z));
     let grad = |dx: i64, dy: i64, dz: i64| -> f64 {
-        let h = mix64(
-            seed ^ mix64(
+        let h = splitmix64_finalise(
+            seed ^ splitmix64_finalise(
                 ((ix + dx) as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
                     ^ ((iy + dy) as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
                     ^ ((iz + dz) as u64).wrapping_mul(0x1656_67B1_9E37_79F9),
@@ -102,7 +96,7 @@ pub fn fbm(seed: u64, p: DVec3, base_frequency: f64, octaves: u32, gain: f64) ->
     let mut amp = 1.0;
     let mut freq = base_frequency;
     for o in 0..octaves {
-        sum += amp * gradient_noise(mix64(seed.wrapping_add(o as u64)), p * freq);
+        sum += amp * gradient_noise(splitmix64_finalise(seed.wrapping_add(o as u64)), p * freq);
         norm += amp;
         amp *= gain;
         freq *= 2.0;
