@@ -62,6 +62,7 @@ impl From<renderer::RenderError> for AnalysisError {
             R::Decode { path, message } => Self::Decode { path, message },
             R::Unsupported { path, message } => Self::Unsupported { path, message },
             R::InvalidImage(message) => Self::Invalid(message),
+            R::Sidecar { path, message } => Self::Sidecar { path, message },
             other => Self::Render(other),
         }
     }

@@ -61,6 +61,14 @@ pub enum RenderError {
     /// An image in memory is malformed (size mismatch, empty, NaN pixels, bad bit depth).
     #[error("invalid image: {0}")]
     InvalidImage(String),
+    /// A sidecar is not valid JSON (or a field has the wrong type).
+    #[error("{path}: bad sidecar: {message}")]
+    Sidecar {
+        /// The sidecar file.
+        path: PathBuf,
+        /// What the parser reported.
+        message: String,
+    },
     /// An image or sidecar could not be encoded.
     #[error("{path}: cannot write output: {message}")]
     Output {

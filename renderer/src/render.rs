@@ -112,7 +112,9 @@ pub fn render_world(
         seconds,
         warnings.clone(),
     );
-    sidecar.model.metadata = options.model_metadata.clone();
+    if let Some(model) = &mut sidecar.model {
+        model.metadata = options.model_metadata.clone();
+    }
     // The sidecar goes last: its presence marks a complete set of outputs.
     sidecar.write(&json_path)?;
     Ok(RenderSummary {

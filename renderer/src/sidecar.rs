@@ -1,6 +1,14 @@
-//! The ground-truth sidecar (`NAME.json`, CONVENTIONS §5) written beside every image.
+//! The ground-truth sidecar (`NAME.json`, CONVENTIONS §5) written beside every image: the one
+//! schema the renderer writes and every reader (the analysis, the study) reads.
+//!
+//! Reading is lenient, so sidecars from other tools or older versions still read: unknown
+//! fields are ignored, every field may be missing (measurements and records are `Option`s,
+//! names and lists default to empty), a record that does not match its schema (`camera`,
+//! `brdf`, `sensor`) reads as absent, and a `com_px` of `null`s (the centre of mass off the
+//! image) reads as absent. Writing gives the same keys as ever; `body_radius` (a radius some
+//! tools record, not in §5) is written only when set.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
@@ -23,18 +31,19 @@ pub struct CameraRecord {
 }
 
 /// The Sun, in both forms of CONVENTIONS §2.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SunRecord {
     /// Unit vector toward the Sun, world frame.
-    pub direction: [f64; 3],
+    pub direction: Option<[f64; 3]>,
     /// Irradiance, W/m².
-    pub irradiance: f64,
+    pub irradiance: Option<f64>,
     /// Phase angle at the centre of mass, degrees.
-    pub phase_deg: f64,
+    pub phase_deg: Option<f64>,
     /// Image azimuth of the Sun, degrees.
-    pub azimuth_deg: f64,
+    pub azimuth_deg: Option<f64>,
     /// Angular radius of the solar disc, degrees.
-    pub angular_radius_deg: f64,
+    pub angular_radius_deg: Option<f64>,
 }
 
 /// The sensor settings and the calibration actually used.
@@ -71,7 +80,8 @@ pub struct SensorRecord {
 }
 
 /// The body: what was rendered.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ModelRecord {
     /// `"mesh"`, `"analog"` (a built-in generated stand-in, not a real model), `"sphere"` or
     /// `"ellipsoid"`.
@@ -81,64 +91,93 @@ pub struct ModelRecord {
     /// Sphere radius or ellipsoid semi-axes, if analytic.
     pub radii: Option<[f64; 3]>,
     /// Triangle count (0 for analytic bodies).
-    pub triangles: usize,
+    pub triangles: Option<usize>,
     /// Enclosed volume, cubic scene units.
-    pub volume: f64,
+    pub volume: Option<f64>,
     /// Whether the mesh is closed (analytic bodies are).
-    pub closed: bool,
+    pub closed: Option<bool>,
     /// Free-form metadata a harness attaches (for example a shape's coordinates in a study).
     pub metadata: Option<serde_json::Value>,
 }
 
 /// The sidecar of one rendered image.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct Sidecar {
     /// Image name (file stem).
     pub name: String,
     /// Width and height.
-    pub resolution: [u32; 2],
+    pub resolution: Option<[u32; 2]>,
     /// Horizontal field of view, degrees.
-    pub fov_deg: f64,
+    pub fov_deg: Option<f64>,
     /// Focal length, pixels.
-    pub f_px: f64,
+    pub f_px: Option<f64>,
     /// Principal point.
-    pub principal_point: [f64; 2],
+    pub principal_point: Option<[f64; 2]>,
     /// Camera placement.
-    pub camera: CameraRecord,
+    #[serde(deserialize_with = "lenient")]
+    pub camera: Option<CameraRecord>,
     /// Sun.
-    pub sun: SunRecord,
+    pub sun: Option<SunRecord>,
     /// Centre of mass, world frame.
-    pub com_world: [f64; 3],
-    /// Projection of the centre of mass, `(u, v)`.
-    pub com_px: [f64; 2],
-    /// Camera-to-centre-of-mass distance.
-    pub range: f64,
+    pub com_world: Option<[f64; 3]>,
+    /// The true centre: projection of the centre of mass, `(u, v)` (written as `null`s when it
+    /// is behind the camera; read as absent then).
+    #[serde(deserialize_with = "finite_pair")]
+    pub com_px: Option<[f64; 2]>,
+    /// Camera-to-centre-of-mass distance, scene units.
+    pub range: Option<f64>,
     /// Apparent radius of the bounding sphere about the centre of mass, pixels.
-    pub bounding_radius_px: f64,
+    pub bounding_radius_px: Option<f64>,
     /// Bounding-sphere radius, scene units.
-    pub bounding_radius: f64,
+    pub bounding_radius: Option<f64>,
     /// Length unit.
     pub units: String,
     /// Reflectance model.
-    pub brdf: BrdfSpec,
+    #[serde(deserialize_with = "lenient")]
+    pub brdf: Option<BrdfSpec>,
     /// Samples per pixel.
-    pub spp: u32,
+    pub spp: Option<u32>,
     /// Path vertices lit by the Sun (1 = direct only).
-    pub max_bounces: u32,
+    pub max_bounces: Option<u32>,
     /// Seed.
-    pub seed: u64,
+    pub seed: Option<u64>,
     /// Sensor.
-    pub sensor: SensorRecord,
+    #[serde(deserialize_with = "lenient")]
+    pub sensor: Option<SensorRecord>,
     /// Body.
-    pub model: ModelRecord,
+    pub model: Option<ModelRecord>,
     /// The scene file rendered.
     pub scene_file: String,
     /// Image files written beside this sidecar.
     pub files: Vec<String>,
     /// Wall-clock seconds spent rendering (integrator and sensor).
-    pub render_seconds: f64,
+    pub render_seconds: Option<f64>,
     /// Warnings raised while rendering.
     pub warnings: Vec<String>,
+    /// The body's radius in the scene's length unit, where a tool records it (not in §5; the
+    /// renderer does not write it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_radius: Option<f64>,
+}
+
+/// A field that reads as `None` when it does not match its schema (another tool's record).
+fn lenient<'de, D, T>(d: D) -> std::result::Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    let value = Option::<serde_json::Value>::deserialize(d)?;
+    Ok(value.and_then(|v| serde_json::from_value(v).ok()))
+}
+
+/// `[u, v]`, or `None` when either is `null` (JSON has no NaN: serde writes it as `null`).
+fn finite_pair<'de, D>(d: D) -> std::result::Result<Option<[f64; 2]>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    let pair = Option::<[Option<f64>; 2]>::deserialize(d)?;
+    Ok(pair.and_then(|[u, v]| Some([u?, v?])))
 }
 
 impl Sidecar {
@@ -175,33 +214,33 @@ impl Sidecar {
         };
         Sidecar {
             name: spec.name.clone(),
-            resolution: [cam.width, cam.height],
-            fov_deg: cam.fov_deg,
-            f_px: cam.f_px,
-            principal_point: cam.principal_point,
-            camera: CameraRecord {
+            resolution: Some([cam.width, cam.height]),
+            fov_deg: Some(cam.fov_deg),
+            f_px: Some(cam.f_px),
+            principal_point: Some(cam.principal_point),
+            camera: Some(CameraRecord {
                 position: cam.position.to_array(),
                 look_at: cam.look_at.to_array(),
                 up: cam.up.to_array(),
-            },
-            sun: SunRecord {
-                direction: world.sun.direction.to_array(),
-                irradiance: world.sun.irradiance,
-                phase_deg: world.sun.phase_deg,
-                azimuth_deg: world.sun.azimuth_deg,
-                angular_radius_deg: spec.sun.angular_radius_deg,
-            },
-            com_world: com.to_array(),
-            com_px,
-            range: cam.position.distance(com),
-            bounding_radius_px: cam.apparent_radius_px(com, world.body.bounding_radius),
-            bounding_radius: world.body.bounding_radius,
+            }),
+            sun: Some(SunRecord {
+                direction: Some(world.sun.direction.to_array()),
+                irradiance: Some(world.sun.irradiance),
+                phase_deg: Some(world.sun.phase_deg),
+                azimuth_deg: Some(world.sun.azimuth_deg),
+                angular_radius_deg: Some(spec.sun.angular_radius_deg),
+            }),
+            com_world: Some(com.to_array()),
+            com_px: Some(com_px),
+            range: Some(cam.position.distance(com)),
+            bounding_radius_px: Some(cam.apparent_radius_px(com, world.body.bounding_radius)),
+            bounding_radius: Some(world.body.bounding_radius),
             units: spec.units.clone(),
-            brdf: spec.body.brdf.clone(),
-            spp,
-            max_bounces: spec.render.max_bounces,
-            seed: spec.seed,
-            sensor: SensorRecord {
+            brdf: Some(spec.body.brdf.clone()),
+            spp: Some(spp),
+            max_bounces: Some(spec.render.max_bounces),
+            seed: Some(spec.seed),
+            sensor: Some(SensorRecord {
                 bits: s.bits,
                 exposure: match s.exposure {
                     Exposure::Auto => "auto".into(),
@@ -219,20 +258,21 @@ impl Sidecar {
                 format: format.into(),
                 jpeg_quality,
                 saturated_pixels: sensor.saturated_pixels,
-            },
-            model: ModelRecord {
+            }),
+            model: Some(ModelRecord {
                 kind: kind.into(),
                 file,
                 radii,
-                triangles: world.body.triangle_count(),
-                volume: world.body.volume,
-                closed: world.mesh_report.as_ref().is_none_or(|r| r.is_closed()),
+                triangles: Some(world.body.triangle_count()),
+                volume: Some(world.body.volume),
+                closed: Some(world.mesh_report.as_ref().is_none_or(|r| r.is_closed())),
                 metadata: None,
-            },
+            }),
             scene_file: spec.path.display().to_string(),
             files,
-            render_seconds,
+            render_seconds: Some(render_seconds),
             warnings,
+            body_radius: None,
         }
     }
 
@@ -249,12 +289,120 @@ impl Sidecar {
         })
     }
 
-    /// Reads a sidecar back.
+    /// Parses sidecar JSON leniently (module doc); `path` only names the file in the error.
+    pub fn from_json(text: &str, path: &Path) -> Result<Sidecar> {
+        serde_json::from_str(text).map_err(|e| RenderError::Sidecar {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Reads the sidecar at `path`.
     pub fn read(path: &Path) -> Result<Sidecar> {
         let text = std::fs::read_to_string(path).map_err(|e| RenderError::io(path, e))?;
-        serde_json::from_str(&text).map_err(|e| RenderError::Output {
-            path: path.to_path_buf(),
-            message: format!("not a valid sidecar: {e}"),
+        Self::from_json(&text, path)
+    }
+
+    /// The sidecar of `image` (same stem, `.json`, [`sidecar_path`]) if one exists.
+    pub fn beside(image: &Path) -> Result<Option<Sidecar>> {
+        let path = sidecar_path(image);
+        if path.is_file() {
+            Self::read(&path).map(Some)
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// Phase angle and Sun azimuth in degrees, when both are recorded.
+    pub fn phase_azimuth_deg(&self) -> Option<(f64, f64)> {
+        let sun = self.sun.as_ref()?;
+        Some((sun.phase_deg?, sun.azimuth_deg?))
+    }
+
+    /// The focal length in pixels: `f_px`, else `(w / 2) / tan(fov / 2)` from `fov_deg` and the
+    /// width.
+    pub fn focal_px(&self) -> Option<f64> {
+        self.f_px.or_else(|| {
+            let w = self.resolution?[0] as f64;
+            Some(0.5 * w / (0.5 * self.fov_deg?.to_radians()).tan())
         })
+    }
+
+    /// The body's radius for a range estimate, the first recorded of: `body_radius`; the radius
+    /// of the sphere of the model's volume, `(3V / 4π)^{1/3}` (the apparent radius CLS and EF
+    /// measure is close to it); the bounding radius, recorded or recovered from
+    /// `bounding_radius_px`, `range` and the focal length (`range · sin(atan(R_px / f))`).
+    pub fn body_radius(&self) -> Option<f64> {
+        let from_volume = || {
+            let v = self.model.as_ref()?.volume?;
+            (v > 0.0).then(|| (3.0 * v / (4.0 * std::f64::consts::PI)).cbrt())
+        };
+        let from_bounds = || {
+            let (r_px, d, f) = (self.bounding_radius_px?, self.range?, self.focal_px()?);
+            Some(d * (r_px / f).atan().sin())
+        };
+        self.body_radius
+            .or_else(from_volume)
+            .or(self.bounding_radius)
+            .or_else(from_bounds)
+    }
+}
+
+/// `NAME.json` beside `NAME.png` / `NAME.exr`.
+pub fn sidecar_path(image: &Path) -> PathBuf {
+    image.with_extension("json")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_fields_and_ignores_the_rest() {
+        let json = r#"{
+            "name": "x", "resolution": [1024, 1024], "fov_deg": 10.0, "f_px": 5852.0,
+            "principal_point": [512.0, 512.0],
+            "camera": {"position": [0, -20, 0], "look_at": [0, 0, 0], "up": [0, 0, 1]},
+            "sun": {"direction": [1, 0, 0], "irradiance": 1.0, "phase_deg": 30.0, "azimuth_deg": 45.0},
+            "com_world": [0, 0, 0], "com_px": [512.25, 511.5], "range": 20.0,
+            "bounding_radius_px": 292.6, "brdf": {"model": "no-such-model"}, "spp": 64, "seed": 1,
+            "sensor": {}, "model": {"file": "eros.obj"}, "render_seconds": 1.5, "future": [1, 2]
+        }"#;
+        let s = Sidecar::from_json(json, Path::new("x.json")).unwrap();
+        assert_eq!(s.com_px, Some([512.25, 511.5]));
+        assert_eq!(s.phase_azimuth_deg(), Some((30.0, 45.0)));
+        assert_eq!(s.focal_px(), Some(5852.0));
+        assert_eq!(s.camera.as_ref().unwrap().up, [0.0, 0.0, 1.0]);
+        // Another tool's records that do not match the schema read as absent.
+        assert_eq!((&s.brdf, &s.sensor), (&None, &None));
+        assert_eq!(s.spp, Some(64));
+        let r = s.body_radius().unwrap();
+        assert!((r - 20.0 * (292.6f64 / 5852.0).atan().sin()).abs() < 1e-12);
+        let with_volume =
+            r#"{"model": {"file": "x.obj", "volume": 33.510321638291124}, "bounding_radius": 3.0}"#;
+        let s = Sidecar::from_json(with_volume, Path::new("x.json")).unwrap();
+        assert!((s.body_radius().unwrap() - 2.0).abs() < 1e-12);
+        let off_image = Sidecar::from_json(r#"{"com_px": [null, null]}"#, Path::new("x.json"));
+        assert_eq!(off_image.unwrap().com_px, None);
+        let e = Sidecar::from_json("{", Path::new("x.json")).unwrap_err();
+        assert!(matches!(e, RenderError::Sidecar { .. }) && e.to_string().contains("x.json"));
+        assert_eq!(
+            sidecar_path(Path::new("a/b.png")),
+            PathBuf::from("a/b.json")
+        );
+    }
+
+    #[test]
+    fn focal_length_from_fov() {
+        let s = Sidecar {
+            resolution: Some([1024, 1024]),
+            fov_deg: Some(10.0),
+            ..Default::default()
+        };
+        assert!((s.focal_px().unwrap() - 512.0 / 5f64.to_radians().tan()).abs() < 1e-9);
+        // Written without the optional body radius, read back equal.
+        let text = serde_json::to_string(&s).unwrap();
+        assert!(!text.contains("body_radius"), "{text}");
+        assert_eq!(Sidecar::from_json(&text, Path::new("x.json")).unwrap(), s);
     }
 }

@@ -93,13 +93,19 @@ fn a_render_writes_exr_png_and_a_truthful_sidecar() {
 
     let sc = Sidecar::read(&out.join("a.json")).unwrap();
     // The camera looks at the centre of mass: it projects to the image centre.
-    assert!((sc.com_px[0] - 40.0).abs() < 1e-9 && (sc.com_px[1] - 30.0).abs() < 1e-9);
-    assert_eq!(sc.com_world, [0.2, 0.0, -0.1]);
-    assert!((sc.range - (0.2f64.powi(2) + 400.0 + 0.01).sqrt()).abs() < 1e-9);
-    assert!((sc.sun.phase_deg - 40.0).abs() < 1e-9 && (sc.sun.azimuth_deg - 90.0).abs() < 1e-9);
-    assert!((sc.f_px - 40.0 / 5f64.to_radians().tan()).abs() < 1e-9);
-    let r = sc.f_px / (sc.range * sc.range - 1.0).sqrt();
-    assert!((sc.bounding_radius_px - r).abs() < 1e-9);
+    let com_px = sc.com_px.unwrap();
+    assert!((com_px[0] - 40.0).abs() < 1e-9 && (com_px[1] - 30.0).abs() < 1e-9);
+    assert_eq!(sc.com_world, Some([0.2, 0.0, -0.1]));
+    assert!((sc.range.unwrap() - (0.2f64.powi(2) + 400.0 + 0.01).sqrt()).abs() < 1e-9);
+    let sun = sc.sun.as_ref().unwrap();
+    assert!(
+        (sun.phase_deg.unwrap() - 40.0).abs() < 1e-9
+            && (sun.azimuth_deg.unwrap() - 90.0).abs() < 1e-9
+    );
+    assert!((sc.f_px.unwrap() - 40.0 / 5f64.to_radians().tan()).abs() < 1e-9);
+    let (f_px, range) = (sc.f_px.unwrap(), sc.range.unwrap());
+    let r = f_px / (range * range - 1.0).sqrt();
+    assert!((sc.bounding_radius_px.unwrap() - r).abs() < 1e-9);
     assert_eq!(sc.files, vec!["a.exr".to_string(), "a.png".to_string()]);
 
     let exr_y = read_exr(&out.join("a.exr")).unwrap();
@@ -198,7 +204,7 @@ fn spp_override_is_used_and_recorded() {
         "{line}"
     );
     assert_eq!(fs::read_dir(&out).unwrap().count(), 3);
-    assert_eq!(Sidecar::read(&out.join("d.json")).unwrap().spp, 3);
+    assert_eq!(Sidecar::read(&out.join("d.json")).unwrap().spp, Some(3));
     let o = render_scene(&[s.to_str().unwrap(), "--spp", "0"]);
     assert!(!o.status.success());
 }

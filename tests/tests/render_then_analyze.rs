@@ -9,7 +9,7 @@ use glam::DVec3;
 
 use analysis::image_io::read_image;
 use analysis::methods::{Context, Method, cob::Cob, iwc::Iwc};
-use analysis::sidecar::Sidecar;
+use analysis::sidecar::{Sidecar, SidecarExt};
 use renderer::brdf::BrdfSpec;
 use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{CameraSpec, SceneSpec, SunSpec};

@@ -15,7 +15,7 @@ use analysis::AnalysisError;
 use analysis::methods::{self, DEFAULT_METHODS, Method, Options, REGISTRY};
 use analysis::overlay::write_overlay;
 use analysis::result::MethodResult;
-use analysis::sidecar::Sidecar;
+use analysis::sidecar::{Sidecar, SidecarExt};
 use analysis::{Lighting, read_image};
 
 #[derive(Parser, Debug)]
@@ -146,7 +146,7 @@ fn analyse(path: &Path, methods: &[Box<dyn Method>], args: &Args) -> ImageOutcom
     };
     let sidecar = match Sidecar::beside(path) {
         Ok(s) => s.unwrap_or_default(),
-        Err(e) => return failure(e),
+        Err(e) => return failure(e.into()),
     };
     let mut ctx = sidecar.context();
     if let (Some(phase), Some(az)) = (args.phase_deg, args.azimuth_deg) {

@@ -14,7 +14,7 @@ use super::table::{Row, write_json};
 use crate::error::{AnalysisError, Result};
 use crate::image_io::read_image;
 use crate::methods::{self, Method};
-use crate::sidecar::Sidecar;
+use crate::sidecar::{Sidecar, SidecarExt};
 
 /// Bump when a method's code changes its answers, so stored estimates are recomputed.
 pub const METHODS_VERSION: u32 = 1;

@@ -142,7 +142,7 @@ impl ImageJob {
             return None;
         }
         let sidecar = Sidecar::read(&self.sidecar_path(renders)).ok()?;
-        let key = sidecar.model.metadata.as_ref()?["study"]["render_key"].as_str()?;
+        let key = sidecar.model.as_ref()?.metadata.as_ref()?["study"]["render_key"].as_str()?;
         (key == self.render_key).then_some(sidecar)
     }
 
