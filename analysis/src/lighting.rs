@@ -27,7 +27,7 @@ impl Lighting {
 
     /// Unit vector toward the Sun in the camera frame (`x` right, `y` down, `z` forward):
     /// `s = cos α · (−z) + sin α · (cos az · x − sin az · y)`, the renderer's
-    /// [`sun_in_frame`](renderer::camera::sun_in_frame) with the camera's axes.
+    /// [`sun_in_frame`] with the camera's axes.
     pub fn sun_camera(&self) -> [f64; 3] {
         use glam::DVec3;
         sun_in_frame(

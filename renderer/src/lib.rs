@@ -4,7 +4,7 @@
 //! A scene file ([`scene`]) describes a camera, a directional Sun and one body (a mesh or an
 //! analytic shape, [`geometry`]) with a reflectance model ([`brdf`]). The [`integrator`] turns
 //! it into a radiance image, the [`sensor`] model into digital numbers, and [`render`] writes
-//! both ([`format`]) with the ground-truth [`sidecar`]. Conventions are those of the project's
+//! both ([`format`](mod@format)) with the ground-truth [`sidecar`]. Conventions are those of the project's
 //! `CONVENTIONS.md`; [`closed_form`] gives exact sphere images to test against.
 
 pub mod brdf;

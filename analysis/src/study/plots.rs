@@ -328,7 +328,7 @@ fn box_plots<DB: DrawingBackend>(
         "CEE by layer (all views; box: quartiles, line: median, whiskers: min–max)",
         ("sans-serif", 22),
     )?;
-    let cols = methods.len().min(3).max(1);
+    let cols = methods.len().clamp(1, 3);
     let nrows = methods.len().div_ceil(cols);
     for (k, (method, area)) in methods
         .iter()

@@ -2,7 +2,7 @@
 //!
 //! Fifteen base models sit at the centre and corners of layers 1, 5 and 9 of a 9×9×9 cube
 //! ([`spec`], [`layout`]); intermediates are made along lines between them with the morphing
-//! operator ⊕ ([`morph`]): `S_w = w·S1 ⊕ (1 − w)·S2`. Every model is normalised ([`normalise`]):
+//! operator ⊕ ([`morph`](mod@morph)): `S_w = w·S1 ⊕ (1 − w)·S2`. Every model is normalised ([`normalise`](mod@normalise)):
 //! centre of mass at the origin, principal axes along x (longest) / y / z (shortest), largest
 //! vertex distance 1. [`build`] writes the cube to disk (one OBJ and record per model,
 //! `cube.json`, a contact sheet), resumably ([`resume`]); [`records`] is the schema of what it

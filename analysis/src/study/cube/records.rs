@@ -156,7 +156,7 @@ pub struct Summary {
     pub flipped_faces: usize,
 }
 
-/// What [`build_cube`] did.
+/// What [`build_cube`](super::build::build_cube) did.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CubeReport {
     /// The cube's name.
