@@ -42,6 +42,33 @@ pub enum RenderError {
         /// What is wrong with it.
         message: String,
     },
+    /// A file exists but could not be decoded as an image.
+    #[error("{path}: cannot decode image: {message}")]
+    Decode {
+        /// The image file.
+        path: PathBuf,
+        /// What the decoder reported.
+        message: String,
+    },
+    /// The image format (extension, channel layout or sample type) is not supported.
+    #[error("{path}: unsupported image: {message}")]
+    Unsupported {
+        /// The image file.
+        path: PathBuf,
+        /// What is not supported.
+        message: String,
+    },
+    /// An image in memory is malformed (size mismatch, empty, NaN pixels, bad bit depth).
+    #[error("invalid image: {0}")]
+    InvalidImage(String),
+    /// A sidecar is not valid JSON (or a field has the wrong type).
+    #[error("{path}: bad sidecar: {message}")]
+    Sidecar {
+        /// The sidecar file.
+        path: PathBuf,
+        /// What the parser reported.
+        message: String,
+    },
     /// An image or sidecar could not be encoded.
     #[error("{path}: cannot write output: {message}")]
     Output {

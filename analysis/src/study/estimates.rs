@@ -14,7 +14,7 @@ use super::table::{Row, write_json};
 use crate::error::{AnalysisError, Result};
 use crate::image_io::read_image;
 use crate::methods::{self, Method};
-use crate::sidecar::Sidecar;
+use crate::sidecar::{Sidecar, SidecarExt};
 
 /// Bump when a method's code changes its answers, so stored estimates are recomputed.
 pub const METHODS_VERSION: u32 = 1;
@@ -112,7 +112,7 @@ pub fn analyse(
                 model: model.stem.clone(),
                 coords: model.coords,
                 name: model.name.clone(),
-                kind: serde_json::to_value(&model.kind)
+                kind: serde_json::to_value(model.kind)
                     .ok()
                     .and_then(|v| v.as_str().map(str::to_owned))
                     .unwrap_or_default(),
