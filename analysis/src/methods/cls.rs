@@ -13,8 +13,51 @@
 //! With the focal length known (`Context::f_px`) the templates are the sphere seen through the
 //! pinhole on the boresight, else from infinitely far away.
 //!
-//! In [`Mode::Binary`] both the image (Otsu threshold) and the templates (the same fraction of
-//! the 99th percentile of their lit pixels) are binarised before correlating.
+//! In [`Mode::Binary`] (`cls-bin`, the paper's Fig. 1b) both the image and the templates are
+//! binarised before correlating.
+//!
+//! # Choices, and which are the paper's
+//!
+//! The paper's: the R₀ guess from the lit pixel count, Lambertian sphere templates under the
+//! known lighting, NCC (its equation 4) as the score, the best score over placements and radii
+//! as the answer, and (for `cls-bin`) binarised image and templates. The paper is silent on the
+//! rest, which [`Config`] holds; its defaults are this project's, chosen by measurement:
+//!
+//! - [`Window::Body`]: the comparison window holds the whole body (its box from any centre in
+//!   the box, and [`BODY_MARGIN`] of background). With a window barely larger than the sphere
+//!   ([`Window::Tight`]) the NCC at a placement also depends on how much of the body the window
+//!   cuts (`NCC = (c − a s/n) / sqrt(a(1 − a/n) · s(1 − s/n))` for a binary disc of area `a`
+//!   overlapping the body by `c` in a window of `n` pixels holding `s` body pixels: `s` varies
+//!   with the placement), which pulls the sphere toward placements that hide protrusions
+//!   outside the window. With the body window `s` and `n` are constant, and for a given radius
+//!   the best placement is the one of largest overlap `c`.
+//! - [`Threshold::Silhouette`]: the image is cut at the detection threshold (its lit
+//!   silhouette), the templates at 0 (the sphere's lit disc). Cut at Otsu's level, the
+//!   principled renders at phase 0 keep only their brightly lit facets: the dark limb band and
+//!   the shaded slopes drop out, and the binary image is a ragged bright core whose centre
+//!   wanders from the body's.
+//! - Radius family `R₀·e^{0.05 k}`, `k = −7..=7`: a finer (0.025, ±14) or coarser (0.1, ±4)
+//!   family changes the layer-1 median by under 0.1 px (the fine stage refines the radius).
+//!
+//! Measured on the cube at the paper's setup (1024², 10°, principled, phase 0, bounding sphere
+//! at 0.8 of the frame, views from +x/+y/+z): centre-of-mass error (CEE, px) over layer 1 (29
+//! models × 3 views), its x views, (1,8,2) x/y/z, and 9-5-5, 9-6-4, 9-1-9 (three views each):
+//!
+//! | `cls-bin` window, threshold | L1 median / max | L1 x median | (1,8,2)       | L9 (3) median / max |
+//! |-----------------------------|-----------------|-------------|---------------|---------------------|
+//! | tight, Otsu (before)        | 13.1 / 69.6     | 16.6        | 16.5 32.3 13.3 | 102.3 / 198.9      |
+//! | body, Otsu                  | 10.9 / 41.6     | 16.6        | 13.0 11.7 8.1 | 33.0 / 89.4         |
+//! | tight, silhouette           | 9.8 / 76.6      | 8.7         | 21.7 11.4 6.6 | 166.8 / 192.0       |
+//! | **body, silhouette** (kept) | 7.8 / 44.4      | 7.5         | 11.7 5.6 5.8  | 35.9 / 68.4         |
+//! | `cls` (grey), tight         | 8.7 / 44.5      | 7.0         | 10.4 13.7 6.4 | 25.5 / 200.3        |
+//! | `cls` (grey), body (kept)   | 7.6 / 23.9      | 7.2         | 8.3 5.8 6.5   | 20.2 / 74.4         |
+//! | `cob`, for reference        | 7.6 / 29.1      | 7.4         | 6.9 5.8 4.1   | 6.4 / 26.4          |
+//!
+//! On these near-spherical bodies CLS now does as well as the centre of brightness: what is
+//! left is mostly the offset between the silhouette's centre and the centre of mass of an
+//! irregular body, which no fit of a sphere to the image can see. The paper's ≤ 3 px at
+//! (1,8,2) is below our CoB's error there (6.9 / 5.8 / 4.1 px), so the remaining difference
+//! lies in the models or the truth, not in CLS.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -38,11 +81,56 @@ pub enum Mode {
     Binary,
 }
 
+/// How the image is binarised in [`Mode::Binary`] (and so the level the templates are cut at).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Threshold {
+    /// Otsu's threshold over the body's box; templates cut at the same fraction of their
+    /// bright level.
+    Otsu,
+    /// The detection threshold (just above the background): the image becomes the body's
+    /// lit silhouette, and the templates the sphere's whole lit disc.
+    Silhouette,
+}
+
+/// The window over which image and template are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Window {
+    /// The template's own square, just larger than the sphere (the largest sphere of the
+    /// family at the coarse stage, the sphere + 3 px at the fine stage): the window cuts the
+    /// body wherever it reaches beyond the sphere.
+    Tight,
+    /// A square holding the whole body (and a background margin) at every placement
+    /// searched: the score depends on the sphere's overlap with the body, not on which parts
+    /// of the body the window happens to cut.
+    Body,
+}
+
+/// The choices of a CLS run; [`Config::default`] is the form measured best here (module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Config {
+    /// Image binarisation ([`Mode::Binary`] only).
+    pub threshold: Threshold,
+    /// Comparison window.
+    pub window: Window,
+    /// Log-radius step of the coarse template family.
+    pub log_step: f64,
+    /// Half-width of the coarse family in steps (radii `R₀·e^{±k·log_step}`).
+    pub half_steps: i32,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            threshold: Threshold::Silhouette,
+            window: Window::Body,
+            log_step: 0.05,
+            half_steps: 7,
+        }
+    }
+}
+
 /// Radius of the body at the coarse scale, in coarse pixels.
 const COARSE_RADIUS: f64 = 32.0;
-/// Log-radius step of the coarse template family, and its half-width in steps.
-const LOG_STEP: f64 = 0.05;
-const HALF_STEPS: i32 = 7;
 /// Sub-samples per pixel side at the limb when rendering templates.
 const SUPERSAMPLE: usize = 4;
 /// Template spectra kept between calls (cleared when full).
@@ -63,13 +151,21 @@ struct TemplateKey {
 /// Correlation with Lambertian spheres.
 pub struct Cls {
     mode: Mode,
+    config: Config,
     cache: Mutex<HashMap<TemplateKey, Arc<PreparedTemplate>>>,
 }
 
 impl Cls {
+    /// CLS in `mode` with the default choices.
     pub fn new(mode: Mode) -> Self {
+        Self::with_config(mode, Config::default())
+    }
+
+    /// CLS in `mode` with the given choices.
+    pub fn with_config(mode: Mode, config: Config) -> Self {
         Self {
             mode,
+            config,
             cache: Mutex::new(HashMap::new()),
         }
     }
@@ -146,17 +242,28 @@ impl Method for Cls {
         let otsu = otsu_threshold(image, region);
         // Binarised templates are cut at the same fraction of their bright level (the 99th
         // percentile of the lit pixels, robust to noise in the peak) as the image is.
-        let level = (self.mode == Mode::Binary).then(|| {
-            let lit: Vec<f32> = (region.y0..region.y1)
-                .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
-                .filter(|&x| x > det.detect_threshold)
-                .collect();
-            ((otsu - bg) / (bright_level(lit) - bg)) as f64
-        });
+        let (cut, level) = match (self.mode, self.config.threshold) {
+            (Mode::Grey, _) => (otsu, None),
+            (Mode::Binary, Threshold::Silhouette) => (det.detect_threshold, Some(0.0)),
+            (Mode::Binary, Threshold::Otsu) => {
+                let lit: Vec<f32> = (region.y0..region.y1)
+                    .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
+                    .filter(|&x| x > det.detect_threshold)
+                    .collect();
+                (otsu, Some(((otsu - bg) / (bright_level(lit) - bg)) as f64))
+            }
+        };
         // Crop with room for the largest template anywhere over the body (and a walk around it);
         // pixels beyond the image are background (0).
-        let r_max = r0 * (LOG_STEP * HALF_STEPS as f64).exp();
-        let margin = (1.2 * r_max).ceil() as isize + 16;
+        let (log_step, half_steps) = (self.config.log_step, self.config.half_steps);
+        let r_max = r0 * (log_step * half_steps as f64).exp();
+        // With the body window, every window holds the whole box of the body (plus a margin of
+        // background) from any centre inside that box.
+        let body_extent = match self.config.window {
+            Window::Tight => 0.0,
+            Window::Body => det.bbox.width().max(det.bbox.height()) as f64 + BODY_MARGIN,
+        };
+        let margin = (1.2 * r_max.max(body_extent)).ceil() as isize + 16;
         let (ox, oy) = (det.bbox.x0 as isize - margin, det.bbox.y0 as isize - margin);
         let (ww, wh) = (
             det.bbox.width() + 2 * margin as usize,
@@ -170,14 +277,14 @@ impl Method for Cls {
             let v = image.get(x as usize, y as usize);
             match self.mode {
                 Mode::Grey => v - bg,
-                Mode::Binary => (v > otsu) as u8 as f32,
+                Mode::Binary => (v > cut) as u8 as f32,
             }
         });
 
         // Coarse search over placements and radii.
         let s = ((r0 / COARSE_RADIUS).round() as usize).max(1);
         let sf = s as f64;
-        let half_c = (r_max / sf + 2.0).ceil() as isize;
+        let half_c = (r_max.max(body_extent) / sf + 2.0).ceil() as isize;
         let size_c = 2 * half_c as usize;
         let cx0 = det.bbox.x0 as isize / s as isize - half_c - 1;
         let cy0 = det.bbox.y0 as isize / s as isize - half_c - 1;
@@ -198,8 +305,8 @@ impl Method for Cls {
             Projection::Perspective { f_px } => Projection::Perspective { f_px: f_px / sf },
             other => other,
         };
-        let radii: Vec<f64> = (-HALF_STEPS..=HALF_STEPS)
-            .map(|k| r0 * (LOG_STEP * k as f64).exp())
+        let radii: Vec<f64> = (-half_steps..=half_steps)
+            .map(|k| r0 * (log_step * k as f64).exp())
             .collect();
         let templates: Vec<Arc<PreparedTemplate>> = radii
             .iter()
@@ -234,15 +341,32 @@ impl Method for Cls {
         } else {
             0.0
         };
-        let mut radius = radii[k_best] * (LOG_STEP * dk).exp();
+        let mut radius = radii[k_best] * (log_step * dk).exp();
         let (px, py, _) = peaks[k_best];
         let (dx, dy, _) = refine_peak(&maps[k_best].neighbourhood(px, py));
         let mut u = sf * ((cx0 + px as isize + half_c) as f64 + dx);
         let mut v = sf * ((cy0 + py as isize + half_c) as f64 + dy);
 
         // Fine search at full resolution.
+        // The fine window: the sphere and 3 px, or (body window) the whole box of the body
+        // from the coarse centre, and a margin.
+        let body_half = match self.config.window {
+            Window::Tight => 0,
+            Window::Body => {
+                let (bx, by) = (
+                    (u - det.bbox.x0 as f64)
+                        .abs()
+                        .max((det.bbox.x1 as f64 - u).abs()),
+                    (v - det.bbox.y0 as f64)
+                        .abs()
+                        .max((det.bbox.y1 as f64 - v).abs()),
+                );
+                (bx.max(by) + BODY_MARGIN).ceil() as isize
+            }
+        };
         let fine = Fine {
             work: DirectImage::new(work),
+            body_half,
             origin: (ox, oy),
             projection,
             lighting: &lighting,
@@ -266,6 +390,9 @@ impl Method for Cls {
         })
     }
 }
+
+/// Background margin around the body's box in the body window, in pixels.
+const BODY_MARGIN: f64 = 16.0;
 
 /// Quantile of the lit pixels used as their bright level.
 const BRIGHT_QUANTILE: f64 = 0.99;
@@ -326,6 +453,8 @@ fn downsample(
 struct Fine<'a> {
     /// The compared image (a crop), whose pixel `(0, 0)` is the absolute pixel `origin`.
     work: DirectImage,
+    /// The smallest half-side of the template window (0: the sphere and 3 px).
+    body_half: isize,
     origin: (isize, isize),
     projection: Projection,
     lighting: &'a Lighting,
@@ -336,7 +465,7 @@ struct Fine<'a> {
 impl Fine<'_> {
     /// The zero-mean template of `radius` with its sphere centre at `(half + fu, half + fv)`.
     fn template(&self, radius: f64, fu: f64, fv: f64) -> (ZeroMean, isize) {
-        let half = (radius + 3.0).ceil() as isize;
+        let half = ((radius + 3.0).ceil() as isize).max(self.body_half);
         let size = 2 * half as usize + 1;
         let mut t = lambert_sphere_seen(
             size,
