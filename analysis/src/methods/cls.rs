@@ -32,7 +32,8 @@
 //!   outside the window. With the body window `s` and `n` are constant, and for a given radius
 //!   the best placement is the one of largest overlap `c`.
 //! - [`Threshold::Silhouette`]: the image is cut at the detection threshold (its lit
-//!   silhouette), the templates at 0 (the sphere's lit disc). Cut at Otsu's level, the
+//!   silhouette), the templates at the same fraction of their bright level (the 99th
+//!   percentile of the lit pixels) as that threshold is of the image's. Cut at Otsu's level, the
 //!   principled renders at phase 0 keep only their brightly lit facets: the dark limb band and
 //!   the shaded slopes drop out, and the binary image is a ragged bright core whose centre
 //!   wanders from the body's.
@@ -88,7 +89,7 @@ pub enum Threshold {
     /// bright level.
     Otsu,
     /// The detection threshold (just above the background): the image becomes the body's
-    /// lit silhouette, and the templates the sphere's whole lit disc.
+    /// lit silhouette; templates cut at the same fraction of their bright level.
     Silhouette,
 }
 
@@ -242,17 +243,17 @@ impl Method for Cls {
         let otsu = otsu_threshold(image, region);
         // Binarised templates are cut at the same fraction of their bright level (the 99th
         // percentile of the lit pixels, robust to noise in the peak) as the image is.
-        let (cut, level) = match (self.mode, self.config.threshold) {
-            (Mode::Grey, _) => (otsu, None),
-            (Mode::Binary, Threshold::Silhouette) => (det.detect_threshold, Some(0.0)),
-            (Mode::Binary, Threshold::Otsu) => {
-                let lit: Vec<f32> = (region.y0..region.y1)
-                    .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
-                    .filter(|&x| x > det.detect_threshold)
-                    .collect();
-                (otsu, Some(((otsu - bg) / (bright_level(lit) - bg)) as f64))
-            }
+        let cut = match self.config.threshold {
+            Threshold::Otsu => otsu,
+            Threshold::Silhouette => det.detect_threshold,
         };
+        let level = (self.mode == Mode::Binary).then(|| {
+            let lit: Vec<f32> = (region.y0..region.y1)
+                .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
+                .filter(|&x| x > det.detect_threshold)
+                .collect();
+            (((cut - bg) / (bright_level(lit) - bg)) as f64).max(0.0)
+        });
         // Crop with room for the largest template anywhere over the body (and a walk around it);
         // pixels beyond the image are background (0).
         let (log_step, half_steps) = (self.config.log_step, self.config.half_steps);
