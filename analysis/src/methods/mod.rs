@@ -94,6 +94,9 @@ pub struct Entry {
     pub description: &'static str,
     /// `true` for the paper's form of the method, `false` for this project's variant.
     pub paper: bool,
+    /// The version of the method's code: bumped when a change alters its answers, so that
+    /// stored estimates (the study's) of this method, and only of this one, are recomputed.
+    pub version: u32,
     /// Builds it.
     pub make: Constructor,
 }
@@ -121,54 +124,63 @@ pub const REGISTRY: &[Entry] = &[
         name: "cob",
         description: "centre of brightness (weights I − background over the body)",
         paper: true,
+        version: 1,
         make: |o| Box::new(cob::Cob::new(o.background)),
     },
     Entry {
         name: "cob-raw",
         description: "centre of brightness of the raw frame (weights I everywhere)",
         paper: false,
+        version: 1,
         make: |_| Box::new(cob::Cob::raw()),
     },
     Entry {
         name: "iwc",
         description: "intensity-weighted centroid (weights (I − background)² over the body)",
         paper: true,
+        version: 1,
         make: |o| Box::new(iwc::Iwc::new(o.background)),
     },
     Entry {
         name: "iwc-raw",
         description: "intensity-weighted centroid of the raw frame (weights I² everywhere)",
         paper: false,
+        version: 1,
         make: |_| Box::new(iwc::Iwc::raw()),
     },
     Entry {
         name: "cls",
         description: "correlation with Lambertian spheres, grey level",
         paper: false,
+        version: 2,
         make: |_| Box::new(cls::Cls::new(cls::Mode::Grey)),
     },
     Entry {
         name: "cls-bin",
         description: "correlation with Lambertian spheres, image and templates binarised",
         paper: true,
+        version: 2,
         make: |_| Box::new(cls::Cls::new(cls::Mode::Binary)),
     },
     Entry {
         name: "ef",
         description: "ellipse fit to the usable limb, geometric (orthogonal distances), all points",
         paper: true,
+        version: 1,
         make: |_| Box::new(ef::Ef::new(ef::Fit::Geometric)),
     },
     Entry {
         name: "ef-algebraic",
         description: "ellipse fit to the usable limb, Halíř–Flusser algebraic fit only",
         paper: false,
+        version: 1,
         make: |_| Box::new(ef::Ef::new(ef::Fit::Algebraic)),
     },
     Entry {
         name: "ef-trim",
         description: "algebraic ellipse fit, refitted without points beyond 3 robust σ",
         paper: false,
+        version: 1,
         make: |_| Box::new(ef::Ef::new(ef::Fit::Trimmed)),
     },
 ];

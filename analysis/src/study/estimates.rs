@@ -1,8 +1,9 @@
 //! Running the methods on one rendered image, with a per-image cache in `estimates/` so that
 //! a resumed study (or one that adds a method) computes only what it does not have.
 //!
-//! `estimates/l-r-c_view.json` holds the image's render key, [`METHODS_VERSION`] and its rows;
-//! a cached row is reused when all three still match (same pixels, same method code).
+//! `estimates/l-r-c_view.json` holds the image's render key, [`METHODS_VERSION`] and its rows,
+//! each with its method's registry version; a cached row is reused when all of them still match
+//! (same pixels, same code of that method).
 
 use std::path::Path;
 use std::time::Instant;
@@ -16,7 +17,8 @@ use crate::image_io::read_image;
 use crate::methods::{self, Method};
 use crate::sidecar::{Sidecar, SidecarExt};
 
-/// Bump when a method's code changes its answers, so stored estimates are recomputed.
+/// Bump when the rows' schema or the way every method is called changes; a single method's
+/// change bumps its own `version` in the method registry instead.
 pub const METHODS_VERSION: u32 = 1;
 
 /// The cache file of one image.
@@ -24,7 +26,25 @@ pub const METHODS_VERSION: u32 = 1;
 struct Cached {
     render_key: String,
     methods_version: u32,
-    rows: Vec<Row>,
+    rows: Vec<CachedRow>,
+}
+
+/// A row with the registry version of the method that made it.
+#[derive(Debug, Serialize, Deserialize)]
+struct CachedRow {
+    /// Rows stored before methods had versions are version 1.
+    #[serde(default = "first_version")]
+    version: u32,
+    #[serde(flatten)]
+    row: Row,
+}
+
+fn first_version() -> u32 {
+    1
+}
+
+fn method_version(name: &str) -> u32 {
+    methods::entry(name).map_or(0, |e| e.version)
 }
 
 /// The methods of a study, built once and shared by every image.
@@ -69,7 +89,13 @@ pub fn analyse(
         .ok()
         .and_then(|t| serde_json::from_str::<Cached>(&t).ok())
         .filter(|c| c.render_key == job.render_key && c.methods_version == METHODS_VERSION)
-        .map(|c| c.rows)
+        .map(|c| {
+            c.rows
+                .into_iter()
+                .filter(|r| r.version == method_version(&r.row.method))
+                .map(|r| r.row)
+                .collect()
+        })
         .unwrap_or_default();
     let names = set.names();
     if names.iter().all(|n| cached.iter().any(|r| r.method == *n)) {
@@ -163,7 +189,13 @@ pub fn analyse(
         &Cached {
             render_key: job.render_key.clone(),
             methods_version: METHODS_VERSION,
-            rows: kept,
+            rows: kept
+                .into_iter()
+                .map(|row| CachedRow {
+                    version: method_version(&row.method),
+                    row,
+                })
+                .collect(),
         },
     )?;
     Ok((rows, computed))
