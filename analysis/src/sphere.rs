@@ -1,5 +1,9 @@
 //! Closed-form images of a Lambertian sphere, as CLS uses for templates: orthographic (a distant
 //! observer), or seen through a pinhole of known focal length with the sphere on the boresight.
+//!
+//! Kept apart on purpose from `renderer::closed_form`, the renderer's test oracle: these are the
+//! templates a spacecraft would compute on board (Lambert only, unit brightness, no pixel-area
+//! integration), so a change to one never silently changes the other.
 
 use crate::image_io::Image;
 use crate::lighting::Lighting;

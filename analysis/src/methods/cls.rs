@@ -393,7 +393,7 @@ impl Method for Cls {
 }
 
 /// Background margin around the body's box in the body window, in pixels.
-const BODY_MARGIN: f64 = 16.0;
+pub const BODY_MARGIN: f64 = 16.0;
 
 /// Quantile of the lit pixels used as their bright level.
 const BRIGHT_QUANTILE: f64 = 0.99;
