@@ -37,6 +37,8 @@ pub struct RenderSummary {
     pub files: Vec<PathBuf>,
     /// Warnings (open mesh, dropped faces, blank image, saturation).
     pub warnings: Vec<String>,
+    /// The ground truth written beside the image, as written.
+    pub sidecar: Sidecar,
 }
 
 impl RenderSummary {
@@ -124,5 +126,6 @@ pub fn render_world(
         rays: radiance.stats,
         files: vec![exr_path, image_path, json_path],
         warnings,
+        sidecar,
     })
 }

@@ -75,11 +75,12 @@ pub fn is_paper_form(name: &str) -> bool {
     methods::entry(name).is_some_and(|e| e.paper)
 }
 
-/// Runs every method of `set` on the image of `job` in `renders` (its PNG and sidecar), reusing
-/// the rows cached in `cache_dir`. Returns the rows (in the set's order) and how many were
-/// computed now.
+/// Runs every method of `set` on the image of `job` in `renders` (its PNG; `sidecar` is its
+/// ground truth), reusing the rows cached in `cache_dir`. Returns the rows (in the set's order)
+/// and how many were computed now.
 pub fn analyse(
     job: &ImageJob,
+    sidecar: &Sidecar,
     set: &MethodSet,
     renders: &Path,
     cache_dir: &Path,
@@ -113,7 +114,6 @@ pub fn analyse(
     }
     let png = job.png_path(renders);
     let image = read_image(&png)?;
-    let sidecar = Sidecar::read(&job.sidecar_path(renders))?;
     let ctx = sidecar.context();
     let com = sidecar.com_px.ok_or_else(|| AnalysisError::Sidecar {
         path: job.sidecar_path(renders),

@@ -146,26 +146,20 @@ impl ImageJob {
         (key == self.render_key).then_some(sidecar)
     }
 
-    /// Renders the image into `renders` unless a current render is there. Returns the sidecar
-    /// and the seconds spent rendering (0 when reused).
+    /// Renders the image into `renders` (PNG, EXR, and the sidecar last); returns the sidecar.
     pub fn render(
         &self,
         plan: &RenderPlan,
         radius: f64,
         spec_path: &Path,
         renders: &Path,
-    ) -> Result<(Sidecar, f64, bool)> {
-        if let Some(s) = self.current_render(renders) {
-            return Ok((s, 0.0, false));
-        }
+    ) -> Result<Sidecar> {
         let world = World::new(self.scene(plan, radius, spec_path))?;
         let options = RenderOptions {
             out_dir: renders.to_owned(),
             spp: None,
             model_metadata: Some(self.metadata()),
         };
-        let summary = render_world(&world, &options, &|_| {})?;
-        let sidecar = Sidecar::read(&self.sidecar_path(renders))?;
-        Ok((sidecar, summary.seconds, true))
+        Ok(render_world(&world, &options, &|_| {})?.sidecar)
     }
 }

@@ -27,6 +27,7 @@ use super::table::{Row, write_json, write_results};
 use super::view::View;
 use super::{plots, report};
 use crate::error::Result;
+use renderer::sidecar::Sidecar;
 
 /// What to run of a study, and where.
 #[derive(Clone, Debug, Default)]
@@ -173,30 +174,30 @@ pub fn run_study(
     // 2. Renders.
     progress(RunProgress::Stage("rendering"));
     let t1 = Instant::now();
-    let to_render = jobs
-        .iter()
-        .filter(|j| j.current_render(&renders).is_none())
-        .count();
+    // Each sidecar is read once: to find the current renders, and then for the methods.
+    let current: Vec<Option<Sidecar>> = jobs
+        .par_iter()
+        .map(|j| j.current_render(&renders))
+        .collect();
+    let to_render = current.iter().filter(|s| s.is_none()).count();
     progress(RunProgress::Images {
         total: jobs.len(),
         to_render,
     });
     let radius = spec.cube.normalisation.radius;
     let rendered = AtomicUsize::new(0);
-    let render_results: Vec<std::result::Result<(), String>> = jobs
+    let sidecars: Vec<std::result::Result<Sidecar, String>> = jobs
         .par_iter()
-        .map(|job| {
-            let r = job.render(&plan, radius, spec_path, &renders);
+        .zip(current)
+        .map(|(job, current)| {
+            let r = match current {
+                Some(s) => Ok(s),
+                None => job.render(&plan, radius, spec_path, &renders).inspect(|_| {
+                    rendered.fetch_add(1, Ordering::Relaxed);
+                }),
+            };
             progress(RunProgress::Image { name: &job.name });
-            match r {
-                Ok((_, _, fresh)) => {
-                    if fresh {
-                        rendered.fetch_add(1, Ordering::Relaxed);
-                    }
-                    Ok(())
-                }
-                Err(e) => Err(e.to_string()),
-            }
+            r.map_err(|e| e.to_string())
         })
         .collect();
     let render_seconds = t1.elapsed().as_secs_f64();
@@ -207,10 +208,10 @@ pub fn run_study(
     let estimated = AtomicUsize::new(0);
     let analysed: Vec<std::result::Result<Vec<Row>, String>> = jobs
         .par_iter()
-        .zip(&render_results)
-        .map(|(job, rendered)| {
-            rendered.clone()?;
-            let r = analyse(job, &set, &renders, &estimates);
+        .zip(&sidecars)
+        .map(|(job, sidecar)| {
+            let sidecar = sidecar.as_ref().map_err(Clone::clone)?;
+            let r = analyse(job, sidecar, &set, &renders, &estimates);
             progress(RunProgress::Image { name: &job.name });
             let (rows, n) = r.map_err(|e| e.to_string())?;
             estimated.fetch_add(n, Ordering::Relaxed);
