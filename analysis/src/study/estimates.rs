@@ -138,10 +138,7 @@ pub fn analyse(
                 model: model.stem.clone(),
                 coords: model.coords,
                 name: model.name.clone(),
-                kind: serde_json::to_value(model.kind)
-                    .ok()
-                    .and_then(|v| v.as_str().map(str::to_owned))
-                    .unwrap_or_default(),
+                kind: model.kind,
                 view: job.view,
                 method: m.name().to_string(),
                 paper_form: is_paper_form(m.name()),

@@ -6,12 +6,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::cubes::{ErrorCube, FinalCell};
-use super::table::{csv_field, write_text};
+use super::table::{csv_field, num, write_text};
 use crate::error::Result;
-
-fn num(x: Option<f64>) -> String {
-    x.map(|x| format!("{x}")).unwrap_or_default()
-}
 
 /// Writes `error_cubes.csv` and `final_cube.csv` into `dir`.
 pub fn write_cube_tables(

@@ -19,6 +19,7 @@ use image::{Rgb, RgbImage};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::cube::RecordKind;
 use super::cubes::{CubeCell, ErrorCube, FinalCell};
 use super::run::StudyResults;
 use super::table::Row;
@@ -402,7 +403,12 @@ fn sheet_models(rows: &[Row]) -> Vec<(String, String)> {
     let mut models: Vec<(bool, [u8; 3], String, String)> = Vec::new();
     for r in rows {
         if !models.iter().any(|m| m.2 == r.model) {
-            models.push((r.kind != "base", r.coords, r.model.clone(), r.name.clone()));
+            models.push((
+                r.kind != RecordKind::Base,
+                r.coords,
+                r.model.clone(),
+                r.name.clone(),
+            ));
         }
     }
     models.sort();
@@ -429,7 +435,7 @@ fn contact_sheet(
         (tile + label) * models.len().max(1) as u32,
         Rgb([255, 255, 255]),
     );
-    for (i, (model, name)) in models.iter().enumerate() {
+    for (i, (model, _)) in models.iter().enumerate() {
         for (j, view) in views.iter().enumerate() {
             let stem = format!("{model}_{view}");
             let Ok(img) = read_image(&renders.join(format!("{stem}.png"))) else {
@@ -480,7 +486,6 @@ fn contact_sheet(
                 (i as u32 * (tile + label) + label) as i64,
             );
         }
-        let _ = name;
     }
     // Labels: drawn with plotters over the finished bitmap.
     {

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::cube::RecordKind;
 use super::view::View;
 use crate::error::{AnalysisError, Result};
 
@@ -19,8 +20,8 @@ pub struct Row {
     pub coords: [u8; 3],
     /// The model's name (a base's body, or `A ⊕ B` with weights).
     pub name: String,
-    /// `base` or `morph`.
-    pub kind: String,
+    /// A base model or a morphed intermediate.
+    pub kind: RecordKind,
     /// The view.
     pub view: View,
     /// The method's name.
@@ -60,7 +61,8 @@ pub struct Row {
 pub const CSV_HEADER: &str = "model,layer,row,column,name,kind,view,method,paper_form,u,v,com_u,com_v,\
 cee_px,cee_rel,radius_px,range,true_range,bounding_radius_px,seconds,refusal,refusal_message";
 
-fn num(x: Option<f64>) -> String {
+/// A number for a CSV cell; empty when absent.
+pub(crate) fn num(x: Option<f64>) -> String {
     x.map(|x| format!("{x}")).unwrap_or_default()
 }
 
@@ -83,7 +85,7 @@ impl Row {
             r.to_string(),
             c.to_string(),
             csv_field(&self.name),
-            self.kind.clone(),
+            self.kind.name().to_string(),
             self.view.to_string(),
             self.method.clone(),
             self.paper_form.to_string(),
@@ -154,7 +156,7 @@ pub(crate) mod tests {
             model: format!("{}-{}-{}", coords[0], coords[1], coords[2]),
             coords,
             name: "Eros".into(),
-            kind: "base".into(),
+            kind: RecordKind::Base,
             view,
             method: method.into(),
             paper_form: true,

@@ -26,6 +26,16 @@ pub enum RecordKind {
     Morph,
 }
 
+impl RecordKind {
+    /// `base` or `morph`, as in `cube.json` and the study's tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            RecordKind::Base => "base",
+            RecordKind::Morph => "morph",
+        }
+    }
+}
+
 /// The parents of a morphed model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Parents {
