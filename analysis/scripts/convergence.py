@@ -4,13 +4,15 @@ against a converged reference, on a sample of models (the paper study's setup ot
 
     python3 analysis/scripts/convergence.py [--out out/convergence] [--only 1-5-5,9-5-5]
         [--views x,y,z] [--settings ref,ref-seed2,b1,b2,...]   # SETTINGS to run, in order
+        [--reference ref]                                     # what the others are held against
 
 Writes one study spec per setting (scenes/studies/paper.toml with `spp`, `max_bounces`,
 `target` and `seed` replaced), runs `study run` on each (resumable: rerunning reuses every
 render; the cube is shared), and prints per method the largest |CEE − CEE_ref| over the
 sample's images, in pixels:
 
-- against the reference (the chosen bounces, 2048-spp ceiling, target 0.002) for every setting;
+- against the reference (`--reference`, by default `ref`: 2048-spp ceiling, target 0.002;
+  the README's table uses `b3-512`) for every setting with its number of bounces;
 - the reference with another seed: the noise floor, below which no setting can be judged;
 - the bounce series (same sampling, 1…6 bounces) against the most bounces.
 
@@ -46,6 +48,15 @@ SETTINGS = {
     "s512-t0.0025": (512, BOUNCES, 0.0025, 1),
     "plain16": (16, BOUNCES, None, 1),
     "plain64": (64, BOUNCES, None, 1),
+    # Three bounces, the same samples in every pixel (no target).
+    "p8": (8, 3, None, 1),
+    "p16": (16, 3, None, 1),
+    "p32": (32, 3, None, 1),
+    "p64": (64, 3, None, 1),
+    # Three bounces, looser targets than the chosen 0.01.
+    "b3-t0.015": (256, 3, 0.015, 1),
+    "b3-t0.02": (256, 3, 0.02, 1),
+    "b3-t0.02-seed2": (256, 3, 0.02, 2),
 }
 BOUNCE_SERIES = ["b1", "b2", "b3", "b4", "b6"]
 
@@ -87,6 +98,8 @@ def main():
     ap.add_argument("--views", default="x,y,z")
     ap.add_argument("--settings", default=",".join(SETTINGS))
     ap.add_argument("--study", default=str(ROOT / "target" / "release" / "study"))
+    ap.add_argument("--reference", default="ref",
+                    help="the setting every other one (with the same bounces) is held against")
     args = ap.parse_args()
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -118,14 +131,14 @@ def main():
                    indent=1)
     )
     methods = sorted({k.split("/")[1] for r in results.values() for k in r})
-    if "ref" in results:
-        ref = results["ref"]
+    if args.reference in results:
+        ref = results[args.reference]
         n = len({k.split("/")[0] for k in ref})
-        print(f"\nlargest |CEE - CEE(ref)| over {n} images, px (ref: {SETTINGS['ref']})")
+        print(f"\nlargest |CEE - CEE(ref)| over {n} images, px ({args.reference}: {SETTINGS[args.reference]})")
         print("| setting | spp | bounces | target | mean spp | s/image | " + " | ".join(methods) + " |")
         print("|---" * (6 + len(methods)) + "|")
         for label, res in results.items():
-            if label == "ref" or SETTINGS[label][1] != SETTINGS["ref"][1]:
+            if label == args.reference or SETTINGS[label][1] != SETTINGS[args.reference][1]:
                 continue
             spp, bounces, target, _ = SETTINGS[label]
             cells = [f"{largest_difference(res, ref, m):.4f}" for m in methods]

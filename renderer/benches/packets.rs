@@ -89,9 +89,9 @@ fn rows(world: &World, bvh: &MeshBvh, face_normals: &[Vec3A]) -> Vec<Row> {
                 bounce: Vec::new(),
             };
             for col in 0..world.camera.width {
-                let sampler = PixelSampler::new(world.spec.seed, col, row, SPP);
+                let sampler = PixelSampler::new(world.spec.seed, col, row);
                 for k in 0..SPP {
-                    let (o, d) = camera_ray(world, col, row, k, SPP);
+                    let (o, d) = camera_ray(world, col, row, k);
                     let (o, d) = (to_f32(o), to_f32(d));
                     r.camera.push(Some((o, d)));
                     let hit = bvh.closest_hit(o, d, 0.0, f32::INFINITY);

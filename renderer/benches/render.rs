@@ -67,7 +67,7 @@ fn traverse_only(world: &World, bvh: &MeshBvh, spp: u32, vertices: u32) -> RaySt
         .map(|row| {
             let mut s = RayStats::default();
             for col in 0..cam.width {
-                let sampler = PixelSampler::new(world.spec.seed, col, row, spp);
+                let sampler = PixelSampler::new(world.spec.seed, col, row);
                 for k in 0..spp {
                     let p = sampler.get_2d(k, 0);
                     let mut o = origin;
@@ -135,7 +135,7 @@ fn primary_hits_only(body: &ShapeSpec) {
             .map(|row| {
                 let mut n = 0u64;
                 for col in 384..640u32 {
-                    let sampler = PixelSampler::new(1, col, row, 16);
+                    let sampler = PixelSampler::new(1, col, row);
                     for k in 0..16 {
                         let p = sampler.get_2d(k, 0);
                         let d = to_f32(

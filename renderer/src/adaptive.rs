@@ -14,19 +14,24 @@
 //!
 //!    where `L_ref` is the 99th percentile of the lit pixels' means after pass 0 (the floor keeps
 //!    dark pixels from asking for samples no 8-bit sensor could show). The samples are
-//!    CMJ-stratified, so `s²/n` overestimates the error of the mean: the rule is conservative.
+//!    stratified, so `s²/n` can overestimate the error of the mean: the rule is conservative.
+//!    (An estimate from the difference of the two halves of a pixel's latest power-of-two
+//!    prefix, each itself a net, spent 192 samples per body pixel where `s²/n` spent 188, on
+//!    Bennu 1-5-5 x at 3 bounces: indirect light, not stratification, sets these pixels'
+//!    error.)
 //! 3. A pixel with `ε > target` and fewer than `render.spp` samples takes part in the next pass,
 //!    which doubles its sample count (capped at `render.spp`), and so do its eight neighbours: a
 //!    pixel whose samples all missed an edge its neighbour sees (a limb crossing 2 % of it, say)
 //!    has no variance to show, and letting it stop would bias the image's flux at the limb.
 //!
 //! A pixel's samples continue one Owen-scrambled Sobol sequence from pass to pass
-//! ([`crate::sampling::PixelSampler::progressive`]), so the samples of a pixel after any pass
+//! ([`crate::sampling::PixelSampler`]), so the samples of a pixel after any pass
 //! are as well stratified as one pattern of that size (independent patterns per pass measured
-//! 1.5× the coverage error at limbs), and the pixel's value is the mean of all its samples. Decisions are made between passes from per-pixel data only, so the image is the same
-//! on any number of threads; with the target → 0 every pixel reaches `render.spp` and the render
-//! is the plain (unbiased) one. Without a target there is one pass of `render.spp` samples, the
-//! same image as before adaptive sampling existed.
+//! 1.5× the coverage error at limbs), and the pixel's value is the mean of all its samples.
+//! Decisions are made between passes from per-pixel data only, so the image is the same on any
+//! number of threads; with the target → 0 every pixel reaches `render.spp` and the render is
+//! the plain (unbiased) one: without a target there is one pass of `render.spp` samples of the
+//! same sequences.
 //!
 //! The [`SamplingReport`] summarises what was spent and the estimated error of the image's
 //! flux and centre of brightness, `σ_F = √(Σσᵢ²)` and `σ_u = √(Σ(uᵢ − ū)²σᵢ²) / F` (likewise

@@ -106,11 +106,10 @@ pub fn render(
     let mut refine = vec![true; n];
     let mut floor = 0.0;
     let mut pixels = vec![PixelEstimate::default(); n];
-    let progressive = target.is_some();
     for (pass, &count) in passes.iter().enumerate() {
         tiles.par_iter_mut().for_each(|tile| {
             if tile.sees_body {
-                tile.render_pass(world, progressive, count, &refine, &counters);
+                tile.render_pass(world, count, &refine, &counters);
             }
             on_tile(tile.pixels.len() as u64);
         });
@@ -258,18 +257,12 @@ impl Tile {
     }
 
     /// Draws `count` more samples in every pixel of the tile that `refine` (flags over the whole
-    /// image) selects, from the progressive sequence if `progressive` (adaptive renders).
-    fn render_pass(
-        &mut self,
-        world: &World,
-        progressive: bool,
-        count: u32,
-        refine: &[bool],
-        counters: &Counters,
-    ) {
+    /// image) selects, continuing each pixel's sequence where its previous pass stopped.
+    fn render_pass(&mut self, world: &World, count: u32, refine: &[bool], counters: &Counters) {
         let cam = &world.camera;
         let image_width = cam.width;
         let tracer = Tracer::new(world);
+        let rays = CameraRays::new(world);
         let mut stats = RayStats::default();
         for j in 0..self.h {
             // One row of the tile at a time, all its samples in one batch (coherent rays, in order).
@@ -278,18 +271,10 @@ impl Tile {
             let selected = |i: u32| refine[(row * image_width + self.x0 + i) as usize];
             for i in (0..self.w).filter(|&i| selected(i)) {
                 let col = self.x0 + i;
-                // A plain render draws one CMJ pattern of `count`; an adaptive one continues
-                // the pixel's progressive sequence where the previous pass stopped.
-                let (sampler, first) = if progressive {
-                    let done = self.pixels[(j * self.w + i) as usize].n;
-                    (PixelSampler::progressive(world.spec.seed, col, row), done)
-                } else {
-                    (PixelSampler::new(world.spec.seed, col, row, count), 0)
-                };
+                let sampler = PixelSampler::new(world.spec.seed, col, row);
+                let first = self.pixels[(j * self.w + i) as usize].n;
                 for s in first..first + count {
-                    let p = sampler.get_2d(s, DIM_PIXEL);
-                    let dir =
-                        to_f32(cam.ray_direction(col as f64 + p.x as f64, row as f64 + p.y as f64));
+                    let dir = rays.direction(col, row, sampler.get_2d(s, DIM_PIXEL));
                     self.batch.push(CameraSample {
                         dir,
                         sampler,
@@ -313,6 +298,42 @@ impl Tile {
             }
         }
         counters.add(&stats);
+    }
+}
+
+/// The camera's ray directions in single precision: `normalize(x·du/f + y·dv/f + z)` with
+/// `du = col − c_x + p_x` (the integer part taken in double precision, so that wide images keep
+/// the sample's sub-pixel position). Its error, ~1e-7 rad, is a thousandth of a 1024-px 10°
+/// pixel; the double-precision [`crate::camera::Camera::ray_direction`] cost a tenth of a
+/// direct-light render (its division and square root).
+#[derive(Clone, Copy, Debug)]
+pub struct CameraRays {
+    x: Vec3A,
+    y: Vec3A,
+    z: Vec3A,
+    inv_f: f32,
+    principal_point: [f64; 2],
+}
+
+impl CameraRays {
+    /// The generator of `world`'s camera.
+    pub fn new(world: &World) -> Self {
+        let cam = &world.camera;
+        CameraRays {
+            x: to_f32(cam.x),
+            y: to_f32(cam.y),
+            z: to_f32(cam.z),
+            inv_f: (1.0 / cam.f_px) as f32,
+            principal_point: cam.principal_point,
+        }
+    }
+
+    /// The unit direction through point `p ∈ [0, 1)²` of pixel (`col`, `row`).
+    #[inline]
+    pub fn direction(&self, col: u32, row: u32, p: glam::Vec2) -> Vec3A {
+        let du = (col as f64 - self.principal_point[0]) as f32 + p.x;
+        let dv = (row as f64 - self.principal_point[1]) as f32 + p.y;
+        (self.x * (du * self.inv_f) + self.y * (dv * self.inv_f) + self.z).normalize()
     }
 }
 
@@ -715,15 +736,10 @@ impl<'a> Tracer<'a> {
 }
 
 /// Direction of a camera sample, exposed for tests and benchmarks that trace the same rays.
-pub fn camera_ray(world: &World, col: u32, row: u32, sample: u32, spp: u32) -> (DVec3, DVec3) {
-    let sampler = PixelSampler::new(world.spec.seed, col, row, spp);
-    let p = sampler.get_2d(sample, DIM_PIXEL);
-    (
-        world.camera.position,
-        world
-            .camera
-            .ray_direction(col as f64 + p.x as f64, row as f64 + p.y as f64),
-    )
+pub fn camera_ray(world: &World, col: u32, row: u32, sample: u32) -> (DVec3, DVec3) {
+    let sampler = PixelSampler::new(world.spec.seed, col, row);
+    let dir = CameraRays::new(world).direction(col, row, sampler.get_2d(sample, DIM_PIXEL));
+    (world.camera.position, dir.as_dvec3())
 }
 
 #[cfg(test)]
@@ -739,18 +755,16 @@ mod tests {
     /// a pixel's samples together), cut into the tile-row batches a plain (single-pass) render makes.
     fn batches(world: &World, spp: u32) -> Vec<Vec<CameraSample>> {
         let cam = &world.camera;
+        let rays = CameraRays::new(world);
         let mut out = Vec::new();
         for y0 in (0..cam.height).step_by(TILE as usize) {
             for x0 in (0..cam.width).step_by(TILE as usize) {
                 for row in y0..(y0 + TILE).min(cam.height) {
                     let mut batch = Vec::new();
                     for col in x0..(x0 + TILE).min(cam.width) {
-                        let sampler = PixelSampler::new(world.spec.seed, col, row, spp);
+                        let sampler = PixelSampler::new(world.spec.seed, col, row);
                         for index in 0..spp {
-                            let p = sampler.get_2d(index, DIM_PIXEL);
-                            let dir = to_f32(
-                                cam.ray_direction(col as f64 + p.x as f64, row as f64 + p.y as f64),
-                            );
+                            let dir = rays.direction(col, row, sampler.get_2d(index, DIM_PIXEL));
                             batch.push(CameraSample {
                                 dir,
                                 sampler,

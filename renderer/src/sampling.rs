@@ -2,17 +2,15 @@
 //! `util/sampling.h`).
 //!
 //! Every number is a pure function of (scene seed, pixel, sample index, dimension), so an image
-//! does not depend on scheduling or thread count. Sample pairs come from Kensler's correlated
-//! multi-jittered patterns ("Correlated Multi-Jittered Sampling", Pixar TM 13-01, 2013):
-//! stratified in 2-D and in each 1-D projection for any sample count, with an independent
-//! pattern per pixel and per dimension pair (pbrt's "padded" construction).
-//!
-//! Adaptive renders ([`crate::adaptive`]) add samples to a pixel pass by pass, so they need a
-//! sequence whose every prefix is stratified, which a CMJ pattern of fixed size is not: their
-//! pairs are the first two dimensions of the Sobol sequence, Owen-scrambled per pixel and per
-//! dimension pair with Burley's hash ("Practical Hash-based Owen Scrambling", JCGT 9(4),
-//! 2020). Every prefix of `2ᵐ` points is then a (0, m, 2)-net: one point in each of the `2ᵐ`
-//! cells of every elementary grid `2ᵃ × 2ᵐ⁻ᵃ`. Passes of doubling size are such prefixes.
+//! does not depend on scheduling or thread count. Sample pairs are the first two dimensions of
+//! the Sobol sequence, Owen-scrambled per pixel and per dimension pair with Burley's hash
+//! ("Practical Hash-based Owen Scrambling", JCGT 9(4), 2020; an independent pattern per pixel
+//! and dimension pair is pbrt's "padded" construction). Every prefix of `2ᵐ` points is a
+//! (0, m, 2)-net: one point in each of the `2ᵐ` cells of every elementary grid `2ᵃ × 2ᵐ⁻ᵃ`,
+//! so a plain render of `2ᵐ` samples and each pass of an adaptive one ([`crate::adaptive`],
+//! passes of doubling size continue the same sequence) are stratified alike. (Kensler's
+//! correlated multi-jittered patterns, used before for plain renders, are as well stratified
+//! but cost ~60 ns a pair to draw: a quarter of a direct-light render.)
 //!
 //! Warps, each a map of `u ∈ [0, 1)²` with its density (directions in a local frame whose `z`
 //! is the axis, see [`Frame`]):
@@ -63,43 +61,27 @@ pub fn hash(seed: u64, parts: &[u64]) -> u64 {
         .fold(splitmix64_step(seed), |h, &p| splitmix64_step(h ^ p))
 }
 
-/// The sampler for one pixel: samples `index` of `count` in each dimension pair.
+/// The sampler for one pixel: sample `index` in each dimension pair.
 #[derive(Clone, Copy, Debug)]
 pub struct PixelSampler {
     seed: u64,
-    /// The CMJ pattern's size; 0 for the progressive (Owen-scrambled Sobol) sequence.
-    count: u32,
 }
 
 impl PixelSampler {
-    /// A sampler for pixel (`col`, `row`) of a scene seeded with `seed`, drawing `count` samples.
-    #[inline]
-    pub fn new(scene_seed: u64, col: u32, row: u32, count: u32) -> Self {
-        PixelSampler {
-            seed: hash(scene_seed, &[((row as u64) << 32) | col as u64]),
-            count,
-        }
-    }
-
-    /// The progressive sampler of pixel (`col`, `row`) for adaptive renders: sample `index`
+    /// The sampler of pixel (`col`, `row`) of a scene seeded with `scene_seed`: sample `index`
     /// is point `index` of an Owen-scrambled Sobol (0, 2)-sequence per dimension pair, with no
     /// fixed count, so the first `n` samples are stratified for every `n = 2ᵐ`.
     #[inline]
-    pub fn progressive(scene_seed: u64, col: u32, row: u32) -> Self {
+    pub fn new(scene_seed: u64, col: u32, row: u32) -> Self {
         PixelSampler {
-            count: 0,
-            ..PixelSampler::new(scene_seed, col, row, 1)
+            seed: hash(scene_seed, &[((row as u64) << 32) | col as u64]),
         }
     }
 
     /// Sample `index`'s point in `[0, 1)²` for dimension pair `dim`.
     #[inline]
     pub fn get_2d(&self, index: u32, dim: u32) -> Vec2 {
-        let pattern = hash(self.seed, &[dim as u64]);
-        if self.count == 0 {
-            return owen_sobol_2d(index, pattern);
-        }
-        cmj(index, self.count, pattern as u32)
+        owen_sobol_2d(index, hash(self.seed, &[dim as u64]))
     }
 
     /// A uniform number in `[0, 1)` for sample `index`, dimension `dim` (not stratified).
@@ -151,75 +133,6 @@ fn nested_uniform_scramble(x: u32, seed: u32) -> u32 {
 #[inline]
 fn unit_float(x: u32) -> f32 {
     (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
-}
-
-/// Kensler's correlated multi-jittered sample `s` of `n` for pattern `p`.
-#[inline]
-pub fn cmj(s: u32, n: u32, p: u32) -> Vec2 {
-    let m = ((n as f32).sqrt() as u32).max(1);
-    let rows = n.div_ceil(m);
-    let s = permute(s, n, p.wrapping_mul(0x5163_3e2d));
-    let sx = permute(s % m, m, p.wrapping_mul(0x68bc_21eb));
-    let sy = permute(s / m, rows, p.wrapping_mul(0x02e5_be93));
-    let jx = randfloat(s, p.wrapping_mul(0x967a_889b));
-    let jy = randfloat(s, p.wrapping_mul(0x368c_c8b7));
-    let x = (sx as f32 + (sy as f32 + jx) / rows as f32) / m as f32;
-    let y = (s as f32 + jy) / n as f32;
-    Vec2::new(x.min(ONE_MINUS_EPSILON), y.min(ONE_MINUS_EPSILON))
-}
-
-const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
-
-#[inline]
-fn permute(mut i: u32, l: u32, p: u32) -> u32 {
-    if l <= 1 {
-        return 0;
-    }
-    let mut w = l - 1;
-    w |= w >> 1;
-    w |= w >> 2;
-    w |= w >> 4;
-    w |= w >> 8;
-    w |= w >> 16;
-    loop {
-        i ^= p;
-        i = i.wrapping_mul(0xe170_893d);
-        i ^= p >> 16;
-        i ^= (i & w) >> 4;
-        i ^= p >> 8;
-        i = i.wrapping_mul(0x0929_eb3f);
-        i ^= p >> 23;
-        i ^= (i & w) >> 1;
-        i = i.wrapping_mul(1 | (p >> 27));
-        i = i.wrapping_mul(0x6935_fa69);
-        i ^= (i & w) >> 11;
-        i = i.wrapping_mul(0x74dc_b303);
-        i ^= (i & w) >> 2;
-        i = i.wrapping_mul(0x9e50_1cc3);
-        i ^= (i & w) >> 2;
-        i = i.wrapping_mul(0xc860_a3df);
-        i &= w;
-        i ^= i >> 5;
-        if i < l {
-            break;
-        }
-    }
-    (i.wrapping_add(p)) % l
-}
-
-#[inline]
-fn randfloat(mut i: u32, p: u32) -> f32 {
-    i ^= p;
-    i ^= i >> 17;
-    i ^= i >> 10;
-    i = i.wrapping_mul(0xb365_34e5);
-    i ^= i >> 12;
-    i ^= i >> 21;
-    i = i.wrapping_mul(0x93fc_4795);
-    i ^= 0xdf6e_307f;
-    i ^= i >> 17;
-    i = i.wrapping_mul(1 | (p >> 18));
-    i as f32 * (1.0 / 4_294_967_808.0)
 }
 
 /// Shirley–Chiu concentric map of the unit square onto the unit disc (uniform by area).
@@ -345,30 +258,9 @@ mod tests {
     }
 
     #[test]
-    fn cmj_is_stratified_in_both_projections() {
-        for &n in &[1u32, 7, 16, 64, 100, 256] {
-            let pts: Vec<Vec2> = (0..n).map(|s| cmj(s, n, 12345)).collect();
-            let mut xs: Vec<u32> = pts.iter().map(|p| (p.x * n as f32) as u32).collect();
-            let mut ys: Vec<u32> = pts.iter().map(|p| (p.y * n as f32) as u32).collect();
-            xs.sort_unstable();
-            ys.sort_unstable();
-            ys.dedup();
-            assert_eq!(ys.len(), n as usize, "y strata for n={n}");
-            if (n as f32).sqrt().fract() == 0.0 {
-                xs.dedup();
-                assert_eq!(xs.len(), n as usize, "x strata for n={n}");
-            }
-            assert!(
-                pts.iter()
-                    .all(|p| (0.0..1.0).contains(&p.x) && (0.0..1.0).contains(&p.y))
-            );
-        }
-    }
-
-    #[test]
-    fn every_power_of_two_prefix_of_the_progressive_sequence_is_a_net() {
+    fn every_power_of_two_prefix_of_a_pixels_sequence_is_a_net() {
         for seed in [1u64, 0xdead_beef_1234_5678, 42] {
-            let sampler = PixelSampler::progressive(seed, 17, 3);
+            let sampler = PixelSampler::new(seed, 17, 3);
             for dim in [0, 1, 4] {
                 for m in 0..=10u32 {
                     let n = 1u32 << m;
@@ -390,16 +282,16 @@ mod tests {
             }
         }
         // Different pixels and dimension pairs get different scrambles.
-        let a = PixelSampler::progressive(1, 0, 0).get_2d(0, 0);
-        assert_ne!(a, PixelSampler::progressive(1, 1, 0).get_2d(0, 0));
-        assert_ne!(a, PixelSampler::progressive(1, 0, 0).get_2d(0, 1));
+        let a = PixelSampler::new(1, 0, 0).get_2d(0, 0);
+        assert_ne!(a, PixelSampler::new(1, 1, 0).get_2d(0, 0));
+        assert_ne!(a, PixelSampler::new(1, 0, 0).get_2d(0, 1));
     }
 
     #[test]
     fn samples_are_pure_functions_of_their_coordinates() {
-        let a = PixelSampler::new(7, 3, 4, 64);
-        let b = PixelSampler::new(7, 3, 4, 64);
-        let c = PixelSampler::new(8, 3, 4, 64);
+        let a = PixelSampler::new(7, 3, 4);
+        let b = PixelSampler::new(7, 3, 4);
+        let c = PixelSampler::new(8, 3, 4);
         assert_eq!(a.get_2d(5, 2), b.get_2d(5, 2));
         assert_ne!(a.get_2d(5, 2), c.get_2d(5, 2));
         assert_ne!(a.get_2d(5, 2), a.get_2d(5, 3));
@@ -408,7 +300,7 @@ mod tests {
     }
 
     fn grid(n: u32) -> impl Iterator<Item = Vec2> {
-        (0..n).map(move |k| cmj(k, n, 99))
+        (0..n).map(move |k| owen_sobol_2d(k, splitmix64_step(99)))
     }
 
     #[test]
@@ -496,7 +388,7 @@ mod tests {
     #[test]
     fn frame_is_orthonormal_and_inverts() {
         for k in 0..256 {
-            let w = cosine_hemisphere(cmj(k, 256, 4));
+            let w = cosine_hemisphere(owen_sobol_2d(k, splitmix64_step(4)));
             for n in [w, -w, Vec3A::new(w.x, w.y, -w.z)] {
                 let f = Frame::new(n);
                 assert!((f.s.length() - 1.0).abs() < 1e-5 && (f.t.length() - 1.0).abs() < 1e-5);
