@@ -15,6 +15,7 @@ use base64::Engine as _;
 use super::cubes::{FinalCell, MethodStats, method_stats};
 use super::estimates::is_paper_form;
 use super::run::{StudyResults, Timings};
+use super::spec::RenderPlan;
 use super::sweep::{Parameter, SweepResults};
 use super::table::{Row, write_text};
 use super::view::View;
@@ -27,6 +28,20 @@ enum Block {
     List(Vec<String>),
     Table(Vec<String>, Vec<Vec<String>>),
     Figure(PathBuf, String),
+}
+
+/// The samples a plan spends, as the report states them: a fixed count, or adaptive sampling's
+/// target under its ceiling.
+fn sampling_line(plan: &RenderPlan) -> String {
+    let samples = match plan.target {
+        Some(target) => format!(
+            "adaptive: {} % estimated relative error per pixel, at most {} samples per pixel",
+            100.0 * target,
+            plan.spp
+        ),
+        None => format!("{} samples per pixel", plan.spp),
+    };
+    format!("{samples}, {} lit path vertices", plan.max_bounces)
 }
 
 fn px(x: Option<f64>) -> String {
@@ -333,7 +348,7 @@ fn document(res: &StudyResults, figures: &[PathBuf]) -> Vec<Block> {
             vec!["framing".into(), format!("bounding sphere (radius 1) spans {:.0} % of the width: camera at {d:.3} radii, bounding radius {r_px:.1} px", 100.0 * plan.frame_fraction), "this project (the paper does not give it)".into()],
             vec!["Sun".into(), format!("phase {}°, azimuth {}°", plan.phase_deg, plan.azimuth_deg), "paper (phase 0)".into()],
             vec!["reflectance".into(), format!("{:?}", plan.brdf), "paper (Blender Principled defaults)".into()],
-            vec!["sampling".into(), format!("{} samples per pixel, {} lit path vertices", plan.spp, plan.max_bounces), "this project (measured, see README)".into()],
+            vec!["sampling".into(), sampling_line(plan), "this project (measured, see README)".into()],
         ],
     ));
     doc.push(Block::Table(
@@ -750,10 +765,9 @@ fn sweep_document(res: &SweepResults, figures: &[PathBuf]) -> Vec<Block> {
             res.rows.len()
         ),
         format!(
-            "images {}², {} spp, {} bounce(s), {}-bit; methods {}",
+            "images {}², {}, {}-bit; methods {}",
             base.resolution,
-            base.spp,
-            base.max_bounces,
+            sampling_line(base),
             base.bits,
             res.methods
                 .iter()
