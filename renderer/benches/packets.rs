@@ -30,7 +30,7 @@ use renderer::geometry::body::Shape;
 use renderer::geometry::bvh::to_f32;
 use renderer::geometry::packet::{LANES, RayPacket, SimdLevel, TraceMode, set_trace_mode};
 use renderer::geometry::{MeshBvh, TriMesh};
-use renderer::integrator::{Layers, camera_ray, render};
+use renderer::integrator::{CameraRays, Layers, render};
 use renderer::sampling::{Frame, PixelSampler, cosine_hemisphere};
 use renderer::scene::{CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
@@ -80,6 +80,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn rows(world: &World, bvh: &MeshBvh, face_normals: &[Vec3A]) -> Vec<Row> {
     let sun = world.sun_direction_f32();
     let eps = world.body.ray_epsilon;
+    let origin = to_f32(world.camera.position);
+    let rays = CameraRays::new(world);
     (0..world.camera.height)
         .step_by(ROW_STEP as usize)
         .map(|row| {
@@ -91,8 +93,7 @@ fn rows(world: &World, bvh: &MeshBvh, face_normals: &[Vec3A]) -> Vec<Row> {
             for col in 0..world.camera.width {
                 let sampler = PixelSampler::new(world.spec.seed, col, row);
                 for k in 0..SPP {
-                    let (o, d) = camera_ray(world, col, row, k);
-                    let (o, d) = (to_f32(o), to_f32(d));
+                    let (o, d) = (origin, rays.direction(col, row, sampler.get_2d(k, 0)));
                     r.camera.push(Some((o, d)));
                     let hit = bvh.closest_hit(o, d, 0.0, f32::INFINITY);
                     let (s, b) = match hit {

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use renderer::brdf::BrdfSpec;
 use renderer::geometry::bvh::to_f32;
 use renderer::geometry::{MeshBvh, TriMesh};
-use renderer::integrator::{Layers, RayStats, render};
+use renderer::integrator::{CameraRays, Layers, RayStats, render};
 use renderer::sampling::{Frame, PixelSampler, cosine_hemisphere};
 use renderer::scene::{CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
@@ -60,6 +60,7 @@ fn scene(body: &ShapeSpec, phase: f64, bounces: u32) -> SceneSpec {
 fn traverse_only(world: &World, bvh: &MeshBvh, spp: u32, vertices: u32) -> RayStats {
     let cam = &world.camera;
     let origin = to_f32(cam.position);
+    let rays = CameraRays::new(world);
     let sun = world.sun_direction_f32();
     let eps = world.body.ray_epsilon;
     let rows: Vec<RayStats> = (0..cam.height)
@@ -69,10 +70,8 @@ fn traverse_only(world: &World, bvh: &MeshBvh, spp: u32, vertices: u32) -> RaySt
             for col in 0..cam.width {
                 let sampler = PixelSampler::new(world.spec.seed, col, row);
                 for k in 0..spp {
-                    let p = sampler.get_2d(k, 0);
                     let mut o = origin;
-                    let mut d =
-                        to_f32(cam.ray_direction(col as f64 + p.x as f64, row as f64 + p.y as f64));
+                    let mut d = rays.direction(col, row, sampler.get_2d(k, 0));
                     s.camera += 1;
                     for v in 0..vertices {
                         let Some(hit) = bvh.closest_hit(o, d, 0.0, f32::INFINITY) else {
@@ -127,6 +126,7 @@ fn primary_hits_only(body: &ShapeSpec) {
     };
     let cam = &world.camera;
     let origin = to_f32(cam.position);
+    let rays = CameraRays::new(&world);
     let (mut wall, mut cpu, mut hits) = (Vec::new(), Vec::new(), 0u64);
     for _ in 0..5 {
         let (t, c) = (Instant::now(), cpu_seconds());
@@ -137,10 +137,7 @@ fn primary_hits_only(body: &ShapeSpec) {
                 for col in 384..640u32 {
                     let sampler = PixelSampler::new(1, col, row);
                     for k in 0..16 {
-                        let p = sampler.get_2d(k, 0);
-                        let d = to_f32(
-                            cam.ray_direction(col as f64 + p.x as f64, row as f64 + p.y as f64),
-                        );
+                        let d = rays.direction(col, row, sampler.get_2d(k, 0));
                         n += bvh.closest_hit(origin, d, 0.0, f32::INFINITY).is_some() as u64;
                     }
                 }

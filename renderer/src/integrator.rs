@@ -13,7 +13,7 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use glam::{DVec3, Vec3A};
+use glam::Vec3A;
 use rayon::prelude::*;
 
 use crate::adaptive::{self, PixelEstimate, SamplingReport};
@@ -733,13 +733,6 @@ impl<'a> Tracer<'a> {
         path.dir = next.normalize();
         true
     }
-}
-
-/// Direction of a camera sample, exposed for tests and benchmarks that trace the same rays.
-pub fn camera_ray(world: &World, col: u32, row: u32, sample: u32) -> (DVec3, DVec3) {
-    let sampler = PixelSampler::new(world.spec.seed, col, row);
-    let dir = CameraRays::new(world).direction(col, row, sampler.get_2d(sample, DIM_PIXEL));
-    (world.camera.position, dir.as_dvec3())
 }
 
 #[cfg(test)]

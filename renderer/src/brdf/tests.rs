@@ -8,6 +8,11 @@ use glam::{Vec2, Vec3A};
 use super::*;
 use crate::sampling::{owen_sobol_2d, splitmix64_step};
 
+/// Point `k` of a scrambled Sobol net over the unit square, one scramble per `pattern`.
+fn unit_square(k: u32, pattern: u64) -> Vec2 {
+    owen_sobol_2d(k, splitmix64_step(pattern))
+}
+
 /// A Hapke configuration that switches every term on: two-term HG, both opposition effects,
 /// roughness, porosity, and a bright surface (strong multiple scattering).
 fn hapke_full() -> HapkeSpec {
@@ -86,8 +91,8 @@ fn integrate_hemisphere(f: impl Fn(Vec3A) -> f64) -> f64 {
 fn every_model_is_reciprocal() {
     for (name, b) in models() {
         for k in 0..200u32 {
-            let u = owen_sobol_2d(k, splitmix64_step(1));
-            let v = owen_sobol_2d(k, splitmix64_step(2));
+            let u = unit_square(k, 1);
+            let v = unit_square(k, 2);
             let a = dir(u.x * 1.5, u.y * 2.0 * PI);
             let c = dir(v.x * 1.5, v.y * 2.0 * PI);
             let (f1, f2) = (b.eval(a, c), b.eval(c, a));
@@ -198,10 +203,7 @@ fn pdf_integrates_to_one_and_matches_sample_weights() {
             let total = integrate_hemisphere(|wi| b.pdf(wo, wi) as f64);
             let n = 1 << 16;
             let accepted = (0..n)
-                .filter(|&k| {
-                    b.sample(wo, owen_sobol_2d(k, splitmix64_step(77)))
-                        .is_some()
-                })
+                .filter(|&k| b.sample(wo, unit_square(k, 77)).is_some())
                 .count();
             let fraction = accepted as f64 / n as f64;
             assert!(total <= 1.0 + 2e-3, "{name} θo={theta_o}: ∫pdf = {total}");
@@ -212,7 +214,7 @@ fn pdf_integrates_to_one_and_matches_sample_weights() {
             // The estimator's mean, Σ f cos / pdf / N, converges to the directional albedo.
             let mut est = 0.0f64;
             for k in 0..n {
-                if let Some(smp) = b.sample(wo, owen_sobol_2d(k, splitmix64_step(77))) {
+                if let Some(smp) = b.sample(wo, unit_square(k, 77)) {
                     let p = b.pdf(wo, smp.wi);
                     assert!(p > 0.0, "{name}: sampled a direction of zero density");
                     est += (b.eval(wo, smp.wi) * smp.wi.z / p) as f64;
@@ -238,7 +240,7 @@ fn samples_carry_the_value_density_and_weight_of_eval_and_pdf() {
             let n = 4096;
             let mut count = 0;
             for k in 0..n {
-                let Some(smp) = b.sample(wo, owen_sobol_2d(k, splitmix64_step(31))) else {
+                let Some(smp) = b.sample(wo, unit_square(k, 31)) else {
                     continue;
                 };
                 count += 1;
@@ -281,7 +283,7 @@ fn every_model_is_zero_below_the_horizon_and_samples_nothing_there() {
             assert_eq!(b.pdf(wo, wi), 0.0, "{name}: pdf({wo}, {wi})");
         }
         for k in 0..64 {
-            let u = owen_sobol_2d(k, splitmix64_step(3));
+            let u = unit_square(k, 3);
             assert!(b.sample(down, u).is_none(), "{name}: sampled from below");
             assert!(
                 b.sample(flat, u).is_none(),
@@ -463,10 +465,7 @@ fn chi_square_detects_a_wrong_pdf() {
     assert!((total - 1.0).abs() < 1e-3);
     let mut observed = [0f64; 8];
     for k in 0..80_000u32 {
-        let wi = b
-            .sample(wo, owen_sobol_2d(k, splitmix64_step(5)))
-            .unwrap()
-            .wi;
+        let wi = b.sample(wo, unit_square(k, 5)).unwrap().wi;
         observed[(wi.z * 8.0).min(7.999) as usize] += 1.0;
     }
     let chsq: f64 = observed
@@ -489,8 +488,8 @@ fn h_2002(w: f64, x: f64) -> f64 {
 fn direction_pairs(n: u32) -> Vec<(Vec3A, Vec3A)> {
     (0..n)
         .map(|k| {
-            let u = owen_sobol_2d(k, splitmix64_step(11));
-            let v = owen_sobol_2d(k, splitmix64_step(12));
+            let u = unit_square(k, 11);
+            let v = unit_square(k, 12);
             (
                 dir(u.x * 1.5, u.y * 2.0 * PI),
                 dir(v.x * 1.5, v.y * 2.0 * PI),
