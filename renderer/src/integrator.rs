@@ -17,9 +17,10 @@ use glam::Vec3A;
 use rayon::prelude::*;
 
 use crate::adaptive::{self, PixelEstimate, SamplingReport};
-use crate::geometry::SurfaceHit;
+use crate::geometry::body::NO_FACE;
 use crate::geometry::bvh::to_f32;
 use crate::geometry::packet::{LANES, RayPacket, SimdLevel, TraceMode, lanes_of, trace_mode};
+use crate::geometry::{HorizonMap, SurfaceHit};
 use crate::sampling::{Frame, PixelSampler, uniform_cone};
 use crate::world::World;
 
@@ -92,6 +93,8 @@ pub fn render(
     let target = world.spec.render.target;
     let passes = adaptive::pass_sizes(spp, target);
     let counters = Counters::default();
+    // Built here, before the tiles run, rather than by whichever tile asks first.
+    world.horizon();
     let mut tiles: Vec<Tile> = (0..h.div_ceil(TILE))
         .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
         .map(|(x0, y0)| Tile::new(world, x0, y0))
@@ -382,6 +385,12 @@ struct SampleRadiance {
     hit: bool,
 }
 
+/// The share of first-bounce directions drawn from a face's horizon region where it has one
+/// ([`Tracer::sample_bounce`]). Measured on Bennu at 3 bounces, 64 spp (error² × time, lower
+/// is better, against BRDF sampling alone): 0.15 → 0.54, 0.25 → 0.55, 0.5 → 0.61; 0.25 also
+/// spent the fewest samples under adaptive sampling.
+const HORIZON_PROBABILITY: f32 = 0.25;
+
 /// Below this many live paths in a packet, bounces go on one ray at a time (a packet of one or
 /// two rays costs more than the rays traced singly).
 const MIN_PACKET_LANES: u32 = 3;
@@ -400,6 +409,8 @@ struct Path {
 #[derive(Clone, Copy, Debug)]
 struct Vertex {
     frame: Frame,
+    /// The mesh face ([`NO_FACE`] on analytic shapes).
+    face: u32,
     wo: Vec3A,
     ng: Vec3A,
     offset_origin: Vec3A,
@@ -419,6 +430,8 @@ struct Tracer<'a> {
     max_vertices: u32,
     convex: bool,
     epsilon: f32,
+    /// Where bounce rays can meet the body, for the horizon sampling strategy.
+    horizon: Option<&'a HorizonMap>,
     /// Single rays, or packets with which kernels, for [`Tracer::trace_batch`].
     mode: TraceMode,
 }
@@ -440,6 +453,7 @@ impl<'a> Tracer<'a> {
             max_vertices: world.spec.render.max_bounces,
             convex: world.body.is_convex(),
             epsilon: world.body.ray_epsilon,
+            horizon: world.horizon(),
             mode,
         }
     }
@@ -669,11 +683,52 @@ impl<'a> Tracer<'a> {
         }
         Some(Vertex {
             frame,
+            face: hit.face,
             wo,
             ng,
             offset_origin,
             sun,
         })
+    }
+
+    /// The bounce direction (world) and its Monte Carlo weight `f_r·cos θᵢ / p(ωᵢ)` from `u`.
+    ///
+    /// At the first vertex, on a face with a horizon region, the direction comes from the
+    /// region with probability [`HORIZON_PROBABILITY`], else from the BRDF, and is weighted by
+    /// the mixture density `p = q·p_h + (1 − q)·p_f` (one-sample multiple importance sampling,
+    /// balance heuristic): unbiased whichever strategy drew it, as `p_f > 0` wherever
+    /// `f_r > 0`. Elsewhere it is the BRDF's own sample: at later vertices the paths that the
+    /// region finds cost more than their share of the noise (measured, README "Speed").
+    #[inline]
+    fn sample_bounce(&self, v: &Vertex, u: glam::Vec2, vertex: u32) -> Option<(Vec3A, f32)> {
+        let brdf = &self.world.brdf;
+        let region = match self.horizon {
+            Some(map) if v.face != NO_FACE && vertex == 0 => map.region(v.face),
+            _ => None,
+        };
+        let Some(region) = region else {
+            let b = brdf.sample(v.wo, u)?;
+            return Some((v.frame.to_world(b.wi), b.weight));
+        };
+        let q = HORIZON_PROBABILITY;
+        let geometric = Frame::new(v.ng);
+        let (world_dir, wi, value, brdf_pdf, horizon_pdf) = if u.x < q {
+            let local = region.sample(glam::Vec2::new(u.x / q, u.y));
+            let world_dir = geometric.to_world(local);
+            let wi = v.frame.to_local(world_dir);
+            if wi.z <= 0.0 {
+                return None;
+            }
+            let pdf = region.pdf(local);
+            (world_dir, wi, brdf.eval(v.wo, wi), brdf.pdf(v.wo, wi), pdf)
+        } else {
+            let b = brdf.sample(v.wo, glam::Vec2::new((u.x - q) / (1.0 - q), u.y))?;
+            let world_dir = v.frame.to_world(b.wi);
+            let pdf = region.pdf(geometric.to_local(world_dir));
+            (world_dir, b.wi, b.value, b.pdf, pdf)
+        };
+        let density = q * horizon_pdf + (1.0 - q) * brdf_pdf;
+        (density > 0.0 && value > 0.0).then(|| (world_dir, value * wi.z / density))
     }
 
     /// The direction of the shadow ray the vertex needs, if any (a convex body never shadows
@@ -706,18 +761,14 @@ impl<'a> Tracer<'a> {
         if self.convex || vertex + 1 == self.max_vertices {
             return false;
         }
-        let Some(bounce) = self
-            .world
-            .brdf
-            .sample(v.wo, sampler.get_2d(s, 2 + 2 * vertex))
+        let Some((next, weight)) = self.sample_bounce(v, sampler.get_2d(s, 2 + 2 * vertex), vertex)
         else {
             return false;
         };
-        let next = v.frame.to_world(bounce.wi);
         if v.ng.dot(next) <= 0.0 {
             return false;
         }
-        path.throughput *= bounce.weight;
+        path.throughput *= weight;
         if vertex >= 2 {
             let survive = path.throughput.min(0.95);
             if sampler.get_1d(s, vertex) >= survive {

@@ -141,6 +141,9 @@ pub struct Sidecar {
     pub spp: Option<u32>,
     /// Path vertices lit by the Sun (1 = direct only).
     pub max_bounces: Option<u32>,
+    /// How bounce directions were drawn (`render.bounce_sampling`: "horizon" or "brdf").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounce_sampling: Option<String>,
     /// Samples spent (adaptive sampling's passes, mean and ceiling) and the image's estimated
     /// error (per pixel, flux, centre of brightness).
     #[serde(deserialize_with = "lenient")]
@@ -245,6 +248,7 @@ impl Sidecar {
             brdf: Some(spec.body.brdf.clone()),
             spp: Some(spp),
             max_bounces: Some(spec.render.max_bounces),
+            bounce_sampling: Some(spec.render.bounce_sampling.name().to_string()),
             sampling: Some(sampling.clone()),
             seed: Some(spec.seed),
             sensor: Some(SensorRecord {

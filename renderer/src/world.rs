@@ -1,6 +1,7 @@
 //! A scene made ready to render: geometry loaded, the camera pointed, the Sun resolved.
 
 use std::path::PathBuf;
+use std::sync::OnceLock;
 
 use glam::{DVec3, Vec3A};
 use serde::Serialize;
@@ -8,9 +9,10 @@ use serde::Serialize;
 use crate::brdf::{Brdf, BrdfSpec};
 use crate::camera::{Camera, phase_azimuth_of, sun_from_phase_azimuth};
 use crate::error::{RenderError, Result};
-use crate::geometry::{Body, MeshReport, TriMesh};
+use crate::geometry::body::Shape;
+use crate::geometry::{Body, HorizonMap, MeshReport, TriMesh};
 use crate::scene::{
-    LookAt, OutputSpec, RenderSpec, SceneSpec, SensorSpec, ShapeSpec, SunDirection,
+    BounceSampling, LookAt, OutputSpec, RenderSpec, SceneSpec, SensorSpec, ShapeSpec, SunDirection,
 };
 
 /// The Sun as the integrator sees it.
@@ -42,6 +44,8 @@ pub struct World {
     pub brdf: Box<dyn Brdf>,
     /// What loading the mesh found (None for analytic bodies).
     pub mesh_report: Option<MeshReport>,
+    /// The faces' horizon regions, built on first use ([`World::horizon`]).
+    horizon: OnceLock<Option<HorizonMap>>,
 }
 
 impl World {
@@ -149,6 +153,7 @@ impl World {
             sun,
             brdf,
             mesh_report,
+            horizon: OnceLock::new(),
         })
     }
 
@@ -223,6 +228,23 @@ impl World {
             sensor: spec.sensor,
             output: spec.output,
         }
+    }
+
+    /// The horizon regions bounce directions are aimed at ([`crate::geometry::horizon`]): for
+    /// mesh bodies rendered with interreflection and `render.bounce_sampling = "horizon"`,
+    /// built on the first call (faces in parallel; the same map on any number of threads).
+    pub fn horizon(&self) -> Option<&HorizonMap> {
+        self.horizon
+            .get_or_init(|| match &self.body.shape {
+                Shape::Mesh { mesh, .. }
+                    if self.spec.render.max_bounces > 1
+                        && self.spec.render.bounce_sampling == BounceSampling::Horizon =>
+                {
+                    Some(HorizonMap::build(&self.body, mesh))
+                }
+                _ => None,
+            })
+            .as_ref()
     }
 
     /// Sun direction in the integrator's precision.

@@ -106,6 +106,11 @@ fn out_of_range_values_are_rejected_with_their_key() {
         ("spp = 4", "spp = -3", "render.spp"),
         ("max_bounces = 1", "max_bounces = 0", "render.max_bounces"),
         (
+            "max_bounces = 1",
+            "max_bounces = 1\nbounce_sampling = \"guided\"",
+            "render.bounce_sampling",
+        ),
+        (
             "resolution = [32, 24]",
             "resolution = [0, 24]",
             "camera.resolution",

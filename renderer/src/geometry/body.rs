@@ -40,7 +40,12 @@ pub struct SurfaceHit {
     pub geometric_normal: Vec3A,
     /// Normal used for shading (equal to the geometric one unless smooth shading is on).
     pub shading_normal: Vec3A,
+    /// The mesh face hit ([`NO_FACE`] on analytic shapes).
+    pub face: u32,
 }
+
+/// [`SurfaceHit::face`] of a hit on an analytic shape.
+pub const NO_FACE: u32 = u32::MAX;
 
 /// A body ready to be traced: its shape, centre of mass and size.
 pub struct Body {
@@ -140,6 +145,7 @@ impl Body {
                     position: to_f32(*center + p_local * *radii),
                     geometric_normal: nf,
                     shading_normal: nf,
+                    face: NO_FACE,
                 })
             }
         }
@@ -182,6 +188,7 @@ impl Body {
             position: hit.position,
             geometric_normal: ng,
             shading_normal,
+            face: hit.face,
         }
     }
 

@@ -27,7 +27,7 @@ use serde::Serialize;
 pub use body::{BodySpec, ShapeSpec};
 pub use camera::{CameraSpec, LookAt};
 pub use sensor::{BlurSpec, Exposure, ImageFormat, NoiseSpec, SensorSpec};
-pub use settings::{OutputSpec, RenderSpec};
+pub use settings::{BounceSampling, OutputSpec, RenderSpec};
 pub use sun::{SunDirection, SunSpec};
 
 use crate::brdf::BrdfSpec;

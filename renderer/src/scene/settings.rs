@@ -1,6 +1,6 @@
 //! Sampling settings (`[render]`) and the optional EXR layers (`[output]`).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{Invalid, bad, int_in};
 
@@ -14,6 +14,38 @@ pub struct RenderSpec {
     /// Adaptive sampling's goal: each pixel's estimated relative standard error
     /// ([`crate::adaptive`]); `None` spends `spp` samples in every pixel.
     pub target: Option<f64>,
+    /// How the first bounce of a path picks its direction.
+    pub bounce_sampling: BounceSampling,
+}
+
+/// How bounce directions are drawn (`render.bounce_sampling`). Both give the same image in
+/// expectation; they differ in noise and cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BounceSampling {
+    /// From the BRDF alone.
+    Brdf,
+    /// From the BRDF mixed with the face's horizon region, where the body can be met
+    /// ([`crate::geometry::horizon`]); the default.
+    #[default]
+    Horizon,
+}
+
+impl BounceSampling {
+    /// The name written in scene files and sidecars.
+    pub fn name(self) -> &'static str {
+        match self {
+            BounceSampling::Brdf => "brdf",
+            BounceSampling::Horizon => "horizon",
+        }
+    }
+
+    /// The setting called `name`, if any.
+    pub fn from_name(name: &str) -> Option<BounceSampling> {
+        [BounceSampling::Brdf, BounceSampling::Horizon]
+            .into_iter()
+            .find(|b| b.name() == name)
+    }
 }
 
 impl Default for RenderSpec {
@@ -23,6 +55,7 @@ impl Default for RenderSpec {
             spp: 64,
             max_bounces: 3,
             target: None,
+            bounce_sampling: BounceSampling::Horizon,
         }
     }
 }

@@ -9,8 +9,9 @@ use glam::DVec3;
 use serde::Deserialize;
 
 use super::{
-    BlurSpec, BodySpec, CameraSpec, Exposure, ImageFormat, Invalid, LookAt, NoiseSpec, OutputSpec,
-    RenderSpec, SceneSpec, SensorSpec, ShapeSpec, SunDirection, SunSpec, bad,
+    BlurSpec, BodySpec, BounceSampling, CameraSpec, Exposure, ImageFormat, Invalid, LookAt,
+    NoiseSpec, OutputSpec, RenderSpec, SceneSpec, SensorSpec, ShapeSpec, SunDirection, SunSpec,
+    bad,
 };
 use crate::brdf::BrdfSpec;
 
@@ -80,6 +81,7 @@ struct RawRender {
     spp: Option<i64>,
     max_bounces: Option<i64>,
     target: Option<f64>,
+    bounce_sampling: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -291,6 +293,18 @@ impl RawRender {
                 .max_bounces
                 .map_or(Ok(d.max_bounces), |n| unsigned("max_bounces", n))?,
             target: self.target.or(d.target),
+            bounce_sampling: match self.bounce_sampling {
+                None => d.bounce_sampling,
+                Some(name) => BounceSampling::from_name(&name).map_or_else(
+                    || {
+                        bad(
+                            "bounce_sampling",
+                            format!("must be \"horizon\" or \"brdf\", got {name:?}"),
+                        )
+                    },
+                    Ok,
+                )?,
+            },
         })
     }
 }

@@ -1,0 +1,90 @@
+//! Horizon sampling of bounce directions (`render.bounce_sampling = "horizon"`) changes the
+//! noise of interreflection, not its expectation: the same scene rendered with it and with
+//! BRDF sampling alone has the same flux within the two renders' estimated errors, and less
+//! noise with it.
+
+use glam::DVec3;
+use renderer::brdf::BrdfSpec;
+use renderer::integrator::{Layers, RadianceImage, render};
+use renderer::scene::{BounceSampling, CameraSpec, SceneSpec, ShapeSpec, SunSpec};
+use renderer::world::World;
+
+fn render_with(bounce_sampling: BounceSampling, max_bounces: u32, seed: u64) -> RadianceImage {
+    let mut spec = SceneSpec::default()
+        .with_name("bounce-sampling")
+        .with_seed(seed)
+        .with_camera(CameraSpec {
+            resolution: [48, 48],
+            ..CameraSpec::at(DVec3::new(0.2, -3.4, 0.6))
+        })
+        .with_sun(SunSpec::phase_azimuth(30.0, 20.0))
+        .with_shape(ShapeSpec::Analog("itokawa".into()))
+        .with_brdf(BrdfSpec::Principled {
+            base_color: 0.8,
+            roughness: 0.5,
+            metallic: 0.0,
+            specular: 0.5,
+        })
+        .with_sampling(512, max_bounces);
+    spec.render.bounce_sampling = bounce_sampling;
+    let world = World::new(spec).unwrap();
+    assert_eq!(
+        world.horizon().is_some(),
+        max_bounces > 1 && bounce_sampling == BounceSampling::Horizon
+    );
+    render(&world, 512, Layers::default(), &|_| {})
+}
+
+/// The interreflection of each pixel: a render with bounces less the direct-light render of
+/// the same seed, whose camera samples and sunlight terms are the same numbers, so that only
+/// the bounces' noise is left.
+fn indirect(bounce_sampling: BounceSampling, seed: u64) -> Vec<f64> {
+    let direct = render_with(BounceSampling::Brdf, 1, seed);
+    let full = render_with(bounce_sampling, 3, seed);
+    full.radiance
+        .iter()
+        .zip(&direct.radiance)
+        .map(|(&f, &d)| f as f64 - d as f64)
+        .collect()
+}
+
+/// `Σ (a − b)` over pixels and `Σ (a − b)²`, the variance of that sum when both are unbiased
+/// estimates of the same image (pixels independent).
+fn difference(a: &[f64], b: &[f64]) -> (f64, f64) {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| x - y)
+        .fold((0.0, 0.0), |(s, s2), d| (s + d, s2 + d * d))
+}
+
+#[test]
+fn horizon_sampling_keeps_the_interreflection_and_lowers_its_noise() {
+    let brdf = [
+        indirect(BounceSampling::Brdf, 3),
+        indirect(BounceSampling::Brdf, 4),
+    ];
+    let horizon = [
+        indirect(BounceSampling::Horizon, 3),
+        indirect(BounceSampling::Horizon, 4),
+    ];
+    let total: f64 = brdf[0].iter().sum();
+    for (h, b) in horizon.iter().zip(&brdf) {
+        let (d, var) = difference(h, b);
+        let sigma = var.sqrt();
+        eprintln!("indirect flux {total:.4}; horizon − brdf {d:.4} ± {sigma:.4}");
+        // A bias of a tenth of the interreflection would show as over four σ.
+        assert!(
+            0.1 * total > 4.0 * sigma,
+            "too little interreflection to test"
+        );
+        assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+    }
+    // Seed-to-seed spread of each strategy's interreflection: twice its variance.
+    let (_, brdf_spread) = difference(&brdf[0], &brdf[1]);
+    let (_, horizon_spread) = difference(&horizon[0], &horizon[1]);
+    eprintln!(
+        "variance ratio brdf / horizon {:.2}",
+        brdf_spread / horizon_spread
+    );
+    assert!(horizon_spread < 0.7 * brdf_spread);
+}
