@@ -56,7 +56,7 @@ fn scene(distance: f64, brdf: BrdfSpec, phase: f64, azimuth: f64) -> SceneSpec {
         render: RenderSpec {
             spp: 16,
             max_bounces: 1,
-            target: None,
+            ..RenderSpec::default()
         },
         sensor: SensorSpec {
             bits: 8,

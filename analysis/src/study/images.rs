@@ -25,7 +25,7 @@ use super::view::View;
 use crate::error::Result;
 
 /// Bump when a renderer change alters images of an unchanged plan, so stores re-render.
-pub const RENDER_VERSION: u32 = 1;
+pub const RENDER_VERSION: u32 = 2;
 
 /// One image of the study: a model seen from one view.
 #[derive(Clone, Debug)]
@@ -112,6 +112,7 @@ impl ImageJob {
                 spp: plan.spp,
                 max_bounces: plan.max_bounces,
                 target: plan.target,
+                bounce_sampling: plan.bounce_sampling,
             },
             sensor: plan.sensor(),
             output: OutputSpec::default(),

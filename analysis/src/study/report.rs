@@ -11,6 +11,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
+use renderer::scene::BounceSampling;
 
 use super::cubes::{FinalCell, MethodStats, method_stats};
 use super::estimates::is_paper_form;
@@ -41,7 +42,14 @@ fn sampling_line(plan: &RenderPlan) -> String {
         ),
         None => format!("{} samples per pixel", plan.spp),
     };
-    format!("{samples}, {} lit path vertices", plan.max_bounces)
+    let bounces = match (plan.max_bounces, plan.bounce_sampling) {
+        (1, _) => String::new(),
+        (_, BounceSampling::Horizon) => {
+            ", first bounces drawn from the BRDF and toward each facet's horizon".into()
+        }
+        (_, BounceSampling::Brdf) => ", bounces drawn from the BRDF".into(),
+    };
+    format!("{samples}, {} lit path vertices{bounces}", plan.max_bounces)
 }
 
 fn px(x: Option<f64>) -> String {

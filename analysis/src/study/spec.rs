@@ -34,6 +34,7 @@
 use std::path::{Path, PathBuf};
 
 use renderer::brdf::BrdfSpec;
+use renderer::scene::BounceSampling;
 use serde::{Deserialize, Serialize};
 
 use super::cube::CubeSpec;
@@ -110,6 +111,10 @@ pub struct RenderPlan {
     /// `spp` is then the ceiling). Absent: `spp` samples in every pixel.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target: Option<f64>,
+    /// How first bounces are drawn (`render.bounce_sampling` of a scene): `"horizon"` (the
+    /// default) or `"brdf"`. The same images in expectation, with different noise.
+    #[serde(default, skip_serializing_if = "is_horizon")]
+    pub bounce_sampling: BounceSampling,
     /// ADC bits of the sensor image (PNG).
     #[serde(default = "default_bits")]
     pub bits: u32,
@@ -168,6 +173,10 @@ impl Default for QuickPlan {
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
+fn is_horizon(b: &BounceSampling) -> bool {
+    *b == BounceSampling::Horizon
+}
+
 fn is_false(b: &bool) -> bool {
     !*b
 }
