@@ -12,7 +12,9 @@ render; the cube is shared), and prints per method the largest |CEE − CEE_ref|
 sample's images, in pixels:
 
 - against the reference (`--reference`, by default `ref`: 2048-spp ceiling, target 0.002;
-  the README's table uses `b3-512`) for every setting with its number of bounces;
+  the README's table uses `plain1024`, 1024 samples in every pixel: an adaptive reference
+  shares the adaptive renders' uneven variance and their stopping rule's bias, and flatters
+  them) for every setting with its number of bounces;
 - the reference with another seed: the noise floor, below which no setting can be judged;
 - the bounce series (same sampling, 1…6 bounces) against the most bounces.
 
@@ -30,7 +32,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenes" / "studies" / "paper.toml"
 BOUNCES = 4
 
-# label: (spp ceiling, max_bounces, target or None, seed)
+# label: (spp ceiling, max_bounces, target or None, seed[, bounce sampling, default "horizon"])
 SETTINGS = {
     "ref": (2048, BOUNCES, 0.002, 1),
     "ref-seed2": (2048, BOUNCES, 0.002, 2),
@@ -53,16 +55,27 @@ SETTINGS = {
     "p16": (16, 3, None, 1),
     "p32": (32, 3, None, 1),
     "p64": (64, 3, None, 1),
+    "p64-seed2": (64, 3, None, 2),
+    "p96": (96, 3, None, 1),
+    "p64-brdf": (64, 3, None, 1, "brdf"),
     # Three bounces, looser targets than the chosen 0.01.
     "b3-t0.015": (256, 3, 0.015, 1),
     "b3-t0.02": (256, 3, 0.02, 1),
     "b3-t0.02-seed2": (256, 3, 0.02, 2),
+    "b3-t0.02-seed3": (256, 3, 0.02, 3),
+    # First bounces from the BRDF alone (the renderer's sampling before the horizon strategy).
+    "b3-brdf": (256, 3, 0.01, 1, "brdf"),
+    "b3-t0.02-brdf": (256, 3, 0.02, 1, "brdf"),
+    # A reference with no adaptive sampling: every pixel gets the same samples, so its own
+    # noise biases IWC (whose I² weights turn pixel variance into a shift) evenly and little.
+    # Adaptive references share the adaptive renders' uneven variance and flatter them.
+    "plain1024": (1024, 3, None, 11),
 }
 BOUNCE_SERIES = ["b1", "b2", "b3", "b4", "b6"]
 
 
 def spec_for(label, out):
-    spp, bounces, target, seed = SETTINGS[label]
+    spp, bounces, target, seed, *rest = SETTINGS[label]
     text = PAPER.read_text()
     for key, value in [("spp", spp), ("max_bounces", bounces), ("seed", seed)]:
         text, n = re.subn(rf"^{key} = \d+.*$", f"{key} = {value}", text, count=1, flags=re.M)
@@ -70,6 +83,10 @@ def spec_for(label, out):
     text = re.sub(r"^target = .*\n", "", text, flags=re.M)
     if target is not None:
         text = re.sub(r"^(max_bounces = .*)$", rf"\1\ntarget = {target}", text, count=1, flags=re.M)
+    text = re.sub(r"^bounce_sampling = .*\n", "", text, flags=re.M)
+    if rest:
+        text = re.sub(r"^(max_bounces = .*)$", rf'\1\nbounce_sampling = "{rest[0]}"', text,
+                      count=1, flags=re.M)
     shapes = (ROOT / "scenes" / "shapes").as_posix()
     text = re.sub(r'^shapes = ".*"', f'shapes = "{shapes}"', text, count=1, flags=re.M)
     path = out / f"paper-{label}.toml"
@@ -124,7 +141,8 @@ def main():
         spent[label] = {
             "mean_spp": sum((s.get("sampling") or {}).get("mean_spp", s["spp"]) for s in sidecars)
             / max(len(sidecars), 1),
-            "rays": None,
+            "mean_spp_on_body": sum((s.get("sampling") or {}).get("mean_spp_on_body", s["spp"])
+                                    for s in sidecars) / max(len(sidecars), 1),
         }
     (out / "convergence.json").write_text(
         json.dumps({"settings": SETTINGS, "cee": results, "seconds": seconds, "spent": spent},
@@ -135,14 +153,17 @@ def main():
         ref = results[args.reference]
         n = len({k.split("/")[0] for k in ref})
         print(f"\nlargest |CEE - CEE(ref)| over {n} images, px ({args.reference}: {SETTINGS[args.reference]})")
-        print("| setting | spp | bounces | target | mean spp | s/image | " + " | ".join(methods) + " |")
-        print("|---" * (6 + len(methods)) + "|")
+        print("| setting | spp | bounces | target | sampling | spp on body | s/image | "
+              + " | ".join(methods) + " |")
+        print("|---" * (7 + len(methods)) + "|")
         for label, res in results.items():
             if label == args.reference or SETTINGS[label][1] != SETTINGS[args.reference][1]:
                 continue
-            spp, bounces, target, _ = SETTINGS[label]
+            spp, bounces, target, _, *rest = SETTINGS[label]
+            sampling = rest[0] if rest else "horizon"
             cells = [f"{largest_difference(res, ref, m):.4f}" for m in methods]
-            print(f"| {label} | {spp} | {bounces} | {target or '—'} | {spent[label]['mean_spp']:.1f} "
+            print(f"| {label} | {spp} | {bounces} | {target or '—'} | {sampling} "
+                  f"| {spent[label]['mean_spp_on_body']:.1f} "
                   f"| {seconds[label]:.1f} | " + " | ".join(cells) + " |")
     series = [b for b in BOUNCE_SERIES if b in results]
     if len(series) > 1:
