@@ -173,6 +173,7 @@ impl Default for QuickPlan {
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
+
 fn is_horizon(b: &BounceSampling) -> bool {
     *b == BounceSampling::Horizon
 }

@@ -30,6 +30,7 @@ use glam::{Vec2, Vec3A};
 use rayon::prelude::*;
 
 use super::body::Body;
+use super::bvh::to_f32;
 use super::mesh::TriMesh;
 use super::packet::{LANES, RayPacket, SimdLevel};
 use crate::sampling::Frame;
@@ -84,8 +85,8 @@ impl HorizonMap {
         let sin2_elevation: Vec<[f32; AZIMUTH_BINS]> = (0..mesh.faces.len())
             .into_par_iter()
             .map(|face| {
-                let [a, b, c] = mesh.triangle(face).map(super::bvh::to_f32);
-                let normal = super::bvh::to_f32(mesh.face_normal(face));
+                let [a, b, c] = mesh.triangle(face).map(to_f32);
+                let normal = to_f32(mesh.face_normal(face));
                 let frame = Frame::new(normal);
                 let origin = (a + b + c) / 3.0 + body.ray_epsilon * normal;
                 // The bins' probes at one elevation go as one packet (a fan from one origin);
