@@ -1,5 +1,6 @@
-//! Packet vs single-ray traversal (and, for reference, obvhs' own single-ray traversal of the
-//! same tree, which the renderer used before packets): Mrays/s for camera, Sun shadow and bounce rays on the
+//! Packet vs single-ray traversal, single rays through the binary and through the wide tree
+//! (and, for reference, obvhs' own single-ray traversal of the same binary tree, which the
+//! renderer used before packets): Mrays/s for camera, Sun shadow and bounce rays on the
 //! Itokawa model at study-like framing (1024² px, 10° field of view, the body's bounding
 //! sphere spanning 80 % of the frame, 16 samples per pixel, Sun at 45° phase), on one thread
 //! and on all of rayon's threads, with every SIMD level this CPU supports.
@@ -118,10 +119,21 @@ fn rows(world: &World, bvh: &MeshBvh, face_normals: &[Vec3A]) -> Vec<Row> {
         .collect()
 }
 
-/// Traces every ray of `kind` in `rows` (single rays when `level` is `None`); returns the
+/// How [`trace`] traces.
+#[derive(Clone, Copy, Debug)]
+enum Path {
+    /// One ray at a time through the binary tree.
+    Binary,
+    /// One ray at a time through the wide tree, with these kernels.
+    Wide(SimdLevel),
+    /// Packets through the binary tree, with these kernels.
+    Packets(SimdLevel),
+}
+
+/// Traces every ray of `kind` in `rows` along `path`; returns the
 /// number traced and a checksum of the answers (so nothing is optimised away, and so that
 /// all paths can be seen to agree).
-fn trace(bvh: &MeshBvh, rows: &[Row], kind: Kind, level: Option<SimdLevel>) -> (u64, u64) {
+fn trace(bvh: &MeshBvh, rows: &[Row], kind: Kind, path: Path) -> (u64, u64) {
     rows.par_iter()
         .map(|row| {
             let rays: &[Option<Ray>] = match kind {
@@ -130,19 +142,30 @@ fn trace(bvh: &MeshBvh, rows: &[Row], kind: Kind, level: Option<SimdLevel>) -> (
                 Kind::Bounce => &row.bounce,
             };
             let (mut n, mut sum) = (0u64, 0u64);
-            match level {
-                None => {
+            match path {
+                Path::Binary => {
                     for &(o, d) in rays.iter().flatten() {
                         n += 1;
                         sum += if kind == Kind::Shadow {
-                            bvh.unoccluded(o, d, 0.0, f32::INFINITY) as u64
+                            bvh.unoccluded_binary(o, d, 0.0, f32::INFINITY) as u64
                         } else {
-                            bvh.closest_hit(o, d, 0.0, f32::INFINITY)
+                            bvh.closest_hit_binary(o, d, 0.0, f32::INFINITY)
                                 .map_or(0, |h| h.face as u64 + 1)
                         };
                     }
                 }
-                Some(level) => {
+                Path::Wide(level) => {
+                    for &(o, d) in rays.iter().flatten() {
+                        n += 1;
+                        sum += if kind == Kind::Shadow {
+                            bvh.unoccluded_wide(level, o, d, 0.0, f32::INFINITY) as u64
+                        } else {
+                            bvh.closest_hit_wide(level, o, d, 0.0, f32::INFINITY)
+                                .map_or(0, |h| h.face as u64 + 1)
+                        };
+                    }
+                }
+                Path::Packets(level) => {
                     for chunk in rays.chunks(LANES) {
                         let mut packet = RayPacket::new();
                         for (lane, ray) in chunk.iter().enumerate() {
@@ -315,17 +338,28 @@ fn main() {
         mesh.faces.len(),
         SimdLevel::supported()
     );
-    let mut header = format!(
-        "{:<8} {:>7} {:>5} {:>8} {:>10} {:>10}",
-        "rays", "threads", "time", "M rays", "obvhs", "single"
-    );
     let levels = SimdLevel::supported();
-    for l in &levels {
-        header += &format!(" {:>10}", l.name());
+    let best = SimdLevel::best();
+    // Variants: obvhs, the binary tree one ray at a time, the wide tree one ray at a time
+    // (best kernels), then packets with each SIMD level.
+    let mut variants: Vec<(String, Option<Path>)> = vec![
+        ("obvhs".into(), None),
+        ("binary".into(), Some(Path::Binary)),
+        (format!("wide-{}", best.name()), Some(Path::Wide(best))),
+    ];
+    for &l in &levels {
+        variants.push((format!("pk-{}", l.name()), Some(Path::Packets(l))));
+    }
+    let mut header = format!(
+        "{:<8} {:>7} {:>5} {:>8}",
+        "rays", "threads", "time", "M rays"
+    );
+    for (label, _) in &variants {
+        header += &format!(" {label:>10}");
     }
     println!(
-        "{header} {:>11} {:>10}   (Mrays per wall / CPU second, median of {RUNS})",
-        "best/single", "best/obvhs"
+        "{header} {:>11} {:>11}   (Mrays per wall / CPU second, median of {RUNS})",
+        "wide/binary", "pk/binary"
     );
     for threads in [1, all] {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -337,28 +371,23 @@ fn main() {
             (Kind::Shadow, "shadow"),
             (Kind::Bounce, "bounce"),
         ] {
-            // Variants: obvhs, single rays, then each SIMD level; runs interleaved so that the
-            // machine's changing load falls on all of them alike.
-            let variants: Vec<Option<Option<SimdLevel>>> = std::iter::once(None)
-                .chain(std::iter::once(Some(None)))
-                .chain(levels.iter().map(|&l| Some(Some(l))))
-                .collect();
+            // Runs interleaved so that the machine's changing load falls on all alike.
             let mut wall = vec![Vec::new(); variants.len()];
             let mut cpu = vec![Vec::new(); variants.len()];
             let mut reference = None;
             let mut count = 0;
             for _ in 0..RUNS {
-                for (v, variant) in variants.iter().enumerate() {
+                for (v, (_, variant)) in variants.iter().enumerate() {
                     let (t, c) = (Instant::now(), cpu_seconds());
                     match *variant {
                         None => {
                             std::hint::black_box(pool.install(|| baseline.trace(&rows, kind)));
                         }
-                        Some(level) => {
-                            let (n, sum) = pool.install(|| trace(bvh, &rows, kind, level));
+                        Some(path) => {
+                            let (n, sum) = pool.install(|| trace(bvh, &rows, kind, path));
                             count = n;
                             // Every path of ours must give the same answers.
-                            assert_eq!(*reference.get_or_insert(sum), sum, "{name} {level:?}");
+                            assert_eq!(*reference.get_or_insert(sum), sum, "{name} {path:?}");
                         }
                     }
                     wall[v].push(t.elapsed().as_secs_f64());
@@ -377,8 +406,12 @@ fn main() {
                 for rate in &rates {
                     line += &format!(" {rate:>10.2}");
                 }
-                let best = rates.last().unwrap();
-                println!("{line} {:>11.2} {:>10.2}", best / rates[1], best / rates[0]);
+                let packets = rates.last().unwrap();
+                println!(
+                    "{line} {:>11.2} {:>11.2}",
+                    rates[2] / rates[1],
+                    packets / rates[1]
+                );
             }
         }
     }

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use crate::adaptive::{self, PixelEstimate, SamplingReport};
 use crate::geometry::body::NO_FACE;
 use crate::geometry::bvh::to_f32;
-use crate::geometry::packet::{LANES, RayPacket, SimdLevel, TraceMode, lanes_of, trace_mode};
+use crate::geometry::packet::{LANES, RayPacket, SimdLevel, TraceMode, trace_mode};
 use crate::geometry::{HorizonMap, SurfaceHit};
 use crate::sampling::{Frame, PixelSampler, uniform_cone};
 use crate::world::World;
@@ -391,10 +391,6 @@ struct SampleRadiance {
 /// spent the fewest samples under adaptive sampling.
 const HORIZON_PROBABILITY: f32 = 0.25;
 
-/// Below this many live paths in a packet, bounces go on one ray at a time (a packet of one or
-/// two rays costs more than the rays traced singly).
-const MIN_PACKET_LANES: u32 = 3;
-
 /// A path's running state between vertices.
 #[derive(Clone, Copy, Debug)]
 struct Path {
@@ -473,7 +469,9 @@ impl<'a> Tracer<'a> {
     /// Traces every sample of `samples` into the same slot of `out`: the same values, bit for
     /// bit, and the same ray counts as [`Tracer::trace`] on each in turn. In packet mode the
     /// camera rays go 8 at a time as a packet, then the Sun shadow rays of their hits as one
-    /// packet (lanes that need none inactive), and so on for each bounce.
+    /// packet (lanes that need none inactive); bounce rays, which scatter, and their shadow
+    /// rays go one at a time through the wide tree (measured faster than packets for them:
+    /// README, "Speed").
     fn trace_batch(
         &self,
         samples: &[CameraSample],
@@ -496,9 +494,8 @@ impl<'a> Tracer<'a> {
         }
     }
 
-    /// Up to [`LANES`] camera samples as packets (see [`Tracer::trace_batch`]): at each vertex
-    /// the live paths' rays go as one packet and their shadow rays as another, until fewer
-    /// than [`MIN_PACKET_LANES`] paths are left, which finish one ray at a time.
+    /// Up to [`LANES`] camera samples (see [`Tracer::trace_batch`]): the camera rays as one
+    /// packet and their shadow rays as another, then each path on one ray at a time.
     fn trace_packet(
         &self,
         level: SimdLevel,
@@ -518,74 +515,42 @@ impl<'a> Tracer<'a> {
             out[lane] = SampleRadiance::default();
         }
         stats.camera += samples.len() as u64;
-        let mut live: u32 = (1 << samples.len()) - 1;
-        for vertex in 0..self.max_vertices {
-            if vertex > 0 && live.count_ones() < MIN_PACKET_LANES {
-                for lane in lanes_of(live) {
-                    let sample = &samples[lane];
-                    self.walk(
-                        &mut paths[lane],
-                        vertex,
-                        &sample.sampler,
-                        sample.index,
-                        stats,
-                    );
-                }
-                break;
-            }
-            let mut rays = RayPacket::new();
-            for lane in lanes_of(live) {
-                rays.set(
-                    lane,
-                    paths[lane].origin,
-                    paths[lane].dir,
-                    0.0,
-                    f32::INFINITY,
-                );
-            }
-            let hits = body.intersect_packet(level, &rays);
-            let mut vertices: [Option<Vertex>; LANES] = [None; LANES];
-            let mut shadow = RayPacket::new();
-            for lane in lanes_of(live) {
-                let sample = &samples[lane];
-                let Some(hit) = &hits[lane] else {
-                    live &= !(1 << lane);
-                    continue;
-                };
-                if vertex == 0 {
-                    stats.camera_hits += 1;
-                    out[lane].hit = true;
-                }
-                let Some(v) =
-                    self.vertex(hit, paths[lane].dir, &sample.sampler, sample.index, vertex)
-                else {
-                    live &= !(1 << lane);
-                    continue;
-                };
-                if let Some(to_sun) = self.shadow_ray(&v) {
-                    stats.shadow += 1;
-                    shadow.set(lane, v.offset_origin, to_sun, 0.0, f32::INFINITY);
-                }
-                vertices[lane] = Some(v);
-            }
-            let open = if shadow.active() != 0 {
-                body.unoccluded_packet(level, &shadow)
-            } else {
-                0
+        let mut rays = RayPacket::new();
+        for (lane, path) in paths.iter().enumerate().take(samples.len()) {
+            rays.set(lane, path.origin, path.dir, 0.0, f32::INFINITY);
+        }
+        let hits = body.intersect_packet(level, &rays);
+        let mut vertices: [Option<Vertex>; LANES] = [None; LANES];
+        let mut shadow = RayPacket::new();
+        for (lane, sample) in samples.iter().enumerate() {
+            let Some(hit) = &hits[lane] else {
+                continue;
             };
-            for lane in lanes_of(live) {
-                let sample = &samples[lane];
-                let Some(v) = &vertices[lane] else {
-                    continue;
-                };
-                let lit = shadow.active() >> lane & 1 == 0 || open >> lane & 1 == 1;
-                let path = &mut paths[lane];
-                if !self.finish_vertex(path, v, lit, &sample.sampler, sample.index, vertex, stats) {
-                    live &= !(1 << lane);
-                }
+            stats.camera_hits += 1;
+            out[lane].hit = true;
+            let Some(v) = self.vertex(hit, paths[lane].dir, &sample.sampler, sample.index, 0)
+            else {
+                continue;
+            };
+            if let Some(to_sun) = self.shadow_ray(&v) {
+                stats.shadow += 1;
+                shadow.set(lane, v.offset_origin, to_sun, 0.0, f32::INFINITY);
             }
-            if live == 0 {
-                break;
+            vertices[lane] = Some(v);
+        }
+        let open = if shadow.active() != 0 {
+            body.unoccluded_packet(level, &shadow)
+        } else {
+            0
+        };
+        for (lane, sample) in samples.iter().enumerate() {
+            let Some(v) = &vertices[lane] else {
+                continue;
+            };
+            let lit = shadow.active() >> lane & 1 == 0 || open >> lane & 1 == 1;
+            let path = &mut paths[lane];
+            if self.finish_vertex(path, v, lit, &sample.sampler, sample.index, 0, stats) {
+                self.walk(path, 1, &sample.sampler, sample.index, stats);
             }
         }
         for (lane, slot) in out.iter_mut().enumerate().take(samples.len()) {

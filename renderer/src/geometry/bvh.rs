@@ -15,6 +15,7 @@ use obvhs::triangle::Triangle;
 
 use super::mesh::TriMesh;
 use super::packet::{self, LANES, PacketHits, RayPacket, SimdLevel};
+use super::wide::WideBvh;
 
 /// A triangle as the intersection tests read it: a corner and the two edges from it.
 #[derive(Clone, Copy, Debug)]
@@ -52,25 +53,28 @@ pub struct TriangleHit {
 }
 
 /// A BVH over a mesh's triangles, answering closest-hit and occlusion queries for single rays
-/// and for packets of [`LANES`] rays (see [`super::packet`]).
+/// (through an 8-wide tree, [`super::wide`]) and for packets of [`LANES`] rays (through the
+/// binary tree, [`super::packet`]).
 ///
-/// The tree is obvhs' BVH2; traversal is ours, the same rules on both paths: a box is entered
-/// when the slab test passes with `t_max · CULL_MARGIN`, a hit replaces the best one when it is
-/// nearer, or equally near and in a lower leaf slot. The closest hit is then the least
-/// `(t, slot)` over all triangles whatever the visiting order, so the paths agree bit for bit.
+/// The tree is obvhs' BVH2, collapsed once more into the wide tree; traversal is ours, the
+/// same rules on every path: a box is entered when the slab test passes with
+/// `t_max · CULL_MARGIN`, a hit replaces the best one when it is nearer, or equally near and in
+/// a lower leaf slot. The closest hit is then the least `(t, slot)` over all triangles whatever
+/// the visiting order, so the paths agree bit for bit.
 pub struct MeshBvh {
     bvh: Bvh2,
+    wide: WideBvh,
     triangles: Vec<PreparedTriangle>,
     face_of: Vec<u32>,
 }
 
 /// The best hit found so far along one ray.
 #[derive(Clone, Copy)]
-struct Best {
-    t: f32,
-    slot: u32,
-    b1: f32,
-    b2: f32,
+pub(crate) struct Best {
+    pub(crate) t: f32,
+    pub(crate) slot: u32,
+    pub(crate) b1: f32,
+    pub(crate) b2: f32,
 }
 
 impl MeshBvh {
@@ -92,7 +96,7 @@ impl MeshBvh {
             &mut Duration::default(),
         );
         let face_of = bvh.primitive_indices.clone();
-        let triangles = face_of
+        let triangles: Vec<PreparedTriangle> = face_of
             .iter()
             .map(|&f| {
                 let t = &tris[f as usize];
@@ -103,11 +107,19 @@ impl MeshBvh {
                 }
             })
             .collect();
+        let wide = WideBvh::from_bvh2(&bvh.nodes, &triangles);
         MeshBvh {
             bvh,
+            wide,
             triangles,
             face_of,
         }
+    }
+
+    /// The wide tree (for its tests).
+    #[cfg(test)]
+    pub(crate) fn wide_tree(&self) -> &WideBvh {
+        &self.wide
     }
 
     /// Number of triangles indexed.
@@ -133,9 +145,38 @@ impl MeshBvh {
         }
     }
 
-    /// The closest hit along `origin + t·dir`, `tmin < t < tmax` (`dir` need not be unit).
+    /// The closest hit along `origin + t·dir`, `tmin < t < tmax` (`dir` need not be unit),
+    /// through the wide tree with the kernels of [`SimdLevel::selected`].
     #[inline]
     pub fn closest_hit(
+        &self,
+        origin: Vec3A,
+        dir: Vec3A,
+        tmin: f32,
+        tmax: f32,
+    ) -> Option<TriangleHit> {
+        self.closest_hit_wide(SimdLevel::selected(), origin, dir, tmin, tmax)
+    }
+
+    /// [`MeshBvh::closest_hit`] with an explicit SIMD level (downgraded to what this CPU
+    /// supports).
+    #[inline]
+    pub fn closest_hit_wide(
+        &self,
+        level: SimdLevel,
+        origin: Vec3A,
+        dir: Vec3A,
+        tmin: f32,
+        tmax: f32,
+    ) -> Option<TriangleHit> {
+        let ray = ScalarRay::new(origin, dir, tmin);
+        let best = self.wide.closest(level.usable(), &ray, tmax);
+        (best.slot != NO_SLOT).then(|| self.hit_record(best.slot, best.t, best.b1, best.b2))
+    }
+
+    /// [`MeshBvh::closest_hit`] through the binary tree, one box pair at a time: the reference
+    /// the wide and packet paths are tested and measured against.
+    pub fn closest_hit_binary(
         &self,
         origin: Vec3A,
         dir: Vec3A,
@@ -163,9 +204,30 @@ impl MeshBvh {
         (best.slot != NO_SLOT).then(|| self.hit_record(best.slot, best.t, best.b1, best.b2))
     }
 
-    /// True when nothing blocks the segment `origin + t·dir`, `tmin < t < tmax`.
+    /// True when nothing blocks the segment `origin + t·dir`, `tmin < t < tmax`, through the
+    /// wide tree with the kernels of [`SimdLevel::selected`].
     #[inline]
     pub fn unoccluded(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> bool {
+        self.unoccluded_wide(SimdLevel::selected(), origin, dir, tmin, tmax)
+    }
+
+    /// [`MeshBvh::unoccluded`] with an explicit SIMD level.
+    #[inline]
+    pub fn unoccluded_wide(
+        &self,
+        level: SimdLevel,
+        origin: Vec3A,
+        dir: Vec3A,
+        tmin: f32,
+        tmax: f32,
+    ) -> bool {
+        let ray = ScalarRay::new(origin, dir, tmin);
+        self.wide.unoccluded(level.usable(), &ray, tmax)
+    }
+
+    /// [`MeshBvh::unoccluded`] through the binary tree (the reference, as
+    /// [`MeshBvh::closest_hit_binary`]).
+    pub fn unoccluded_binary(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> bool {
         let ray = ScalarRay::new(origin, dir, tmin);
         // The limit stays `tmax`: an occlusion query culls by the segment, not by hits.
         let mut best = Best {
@@ -241,16 +303,16 @@ pub(crate) fn safe_inverse(x: f32) -> f32 {
 }
 
 /// One ray as the scalar traversal reads it.
-struct ScalarRay {
-    origin: Vec3A,
-    dir: Vec3A,
-    inv: Vec3A,
-    tmin: f32,
+pub(crate) struct ScalarRay {
+    pub(crate) origin: Vec3A,
+    pub(crate) dir: Vec3A,
+    pub(crate) inv: Vec3A,
+    pub(crate) tmin: f32,
 }
 
 impl ScalarRay {
     #[inline(always)]
-    fn new(origin: Vec3A, dir: Vec3A, tmin: f32) -> ScalarRay {
+    pub(crate) fn new(origin: Vec3A, dir: Vec3A, tmin: f32) -> ScalarRay {
         ScalarRay {
             origin,
             dir,
@@ -411,7 +473,7 @@ fn dot(a: Vec3A, b: Vec3A) -> f32 {
 /// Möller–Trumbore, two-sided; returns `(t, b1, b2)` for `t > tmin` (the caller compares with
 /// its `t_max`). The packet kernels evaluate the same expressions and predicates per lane.
 #[inline(always)]
-fn intersect(tri: &PreparedTriangle, ray: &ScalarRay) -> Option<(f32, f32, f32)> {
+pub(crate) fn intersect(tri: &PreparedTriangle, ray: &ScalarRay) -> Option<(f32, f32, f32)> {
     let p = cross(ray.dir, tri.e2);
     let det = dot(tri.e1, p);
     if det == 0.0 {

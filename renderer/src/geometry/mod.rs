@@ -16,6 +16,7 @@ pub mod mesh;
 pub mod noise;
 pub mod packet;
 pub mod subdivide;
+pub mod wide;
 
 pub use body::{Body, SurfaceHit};
 pub use bvh::{MeshBvh, TriangleHit};

@@ -296,7 +296,7 @@ pub(crate) fn unoccluded(
 }
 
 /// Eight `f32` lanes; comparisons give all-ones / all-zeros lanes, as SSE and AVX do.
-trait Lanes: Copy {
+pub(crate) trait Lanes: Copy {
     fn splat(x: f32) -> Self;
     fn load(a: &[f32; LANES]) -> Self;
     fn store(self, a: &mut [f32; LANES]);
@@ -339,7 +339,7 @@ trait Lanes: Copy {
 
 /// Portable lanes: plain arrays (the compiler may vectorise them for the baseline target).
 #[derive(Clone, Copy)]
-struct Portable([f32; LANES]);
+pub(crate) struct Portable([f32; LANES]);
 
 const TRUE: f32 = f32::from_bits(u32::MAX);
 
@@ -447,7 +447,7 @@ impl Lanes for Portable {
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-mod x86 {
+pub(crate) mod x86 {
     //! The SSE4.1 and AVX lanes and the kernels compiled for them. The lane methods are
     //! `inline(always)` into the `target_feature` entry points, where the intrinsics inline.
 
@@ -480,7 +480,7 @@ mod x86 {
 
     /// One AVX register.
     #[derive(Clone, Copy)]
-    pub(super) struct Avx(__m256);
+    pub(crate) struct Avx(__m256);
 
     // SAFETY (every `unsafe` block below): these methods are only reached from the
     // `#[target_feature(enable = "avx2")]` entry points, which run only on CPUs with AVX2.
@@ -570,7 +570,7 @@ mod x86 {
 
     /// Two SSE registers (lanes 0–3, 4–7).
     #[derive(Clone, Copy)]
-    pub(super) struct Sse41(__m128, __m128);
+    pub(crate) struct Sse41(__m128, __m128);
 
     // SAFETY (every `unsafe` block below): only reached from the
     // `#[target_feature(enable = "sse4.1")]` entry points, run only on CPUs with SSE4.1.
