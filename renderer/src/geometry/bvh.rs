@@ -14,7 +14,7 @@ use obvhs::bvh2::node::Bvh2Node;
 use obvhs::triangle::Triangle;
 
 use super::mesh::TriMesh;
-use super::packet::{self, LANES, PacketHits, RayPacket, SimdLevel};
+use super::packet::{self, LANES, PacketHits, RayPacket, SimdLevel, TraceMode, trace_mode};
 use super::wide::WideBvh;
 
 /// A triangle as the intersection tests read it: a corner and the two edges from it.
@@ -53,8 +53,8 @@ pub struct TriangleHit {
 }
 
 /// A BVH over a mesh's triangles, answering closest-hit and occlusion queries for single rays
-/// (through an 8-wide tree, [`super::wide`]) and for packets of [`LANES`] rays (through the
-/// binary tree, [`super::packet`]).
+/// (through an 8-wide tree, [`super::wide`], or the binary one) and for packets of [`LANES`]
+/// rays (through the binary tree, [`super::packet`]).
 ///
 /// The tree is obvhs' BVH2, collapsed once more into the wide tree; traversal is ours, the
 /// same rules on every path: a box is entered when the slab test passes with
@@ -116,10 +116,10 @@ impl MeshBvh {
         }
     }
 
-    /// The wide tree (for its tests).
+    /// The wide tree and the triangles it indexes (for its tests).
     #[cfg(test)]
-    pub(crate) fn wide_tree(&self) -> &WideBvh {
-        &self.wide
+    pub(crate) fn wide_tree(&self) -> (&WideBvh, &[PreparedTriangle]) {
+        (&self.wide, &self.triangles)
     }
 
     /// Number of triangles indexed.
@@ -146,7 +146,8 @@ impl MeshBvh {
     }
 
     /// The closest hit along `origin + t·dir`, `tmin < t < tmax` (`dir` need not be unit),
-    /// through the wide tree with the kernels of [`SimdLevel::selected`].
+    /// through the tree of the process's [`trace_mode`]: the wide one with its kernels, or the
+    /// binary one in [`TraceMode::SingleRay`].
     #[inline]
     pub fn closest_hit(
         &self,
@@ -155,7 +156,10 @@ impl MeshBvh {
         tmin: f32,
         tmax: f32,
     ) -> Option<TriangleHit> {
-        self.closest_hit_wide(SimdLevel::selected(), origin, dir, tmin, tmax)
+        match trace_mode() {
+            TraceMode::Packets(level) => self.closest_hit_wide(level, origin, dir, tmin, tmax),
+            TraceMode::SingleRay => self.closest_hit_binary(origin, dir, tmin, tmax),
+        }
     }
 
     /// [`MeshBvh::closest_hit`] with an explicit SIMD level (downgraded to what this CPU
@@ -205,10 +209,13 @@ impl MeshBvh {
     }
 
     /// True when nothing blocks the segment `origin + t·dir`, `tmin < t < tmax`, through the
-    /// wide tree with the kernels of [`SimdLevel::selected`].
+    /// tree of the process's [`trace_mode`] (as [`MeshBvh::closest_hit`]).
     #[inline]
     pub fn unoccluded(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> bool {
-        self.unoccluded_wide(SimdLevel::selected(), origin, dir, tmin, tmax)
+        match trace_mode() {
+            TraceMode::Packets(level) => self.unoccluded_wide(level, origin, dir, tmin, tmax),
+            TraceMode::SingleRay => self.unoccluded_binary(origin, dir, tmin, tmax),
+        }
     }
 
     /// [`MeshBvh::unoccluded`] with an explicit SIMD level.

@@ -176,12 +176,15 @@ impl SimdLevel {
     }
 }
 
-/// How the integrator traces its coherent batches (camera rays, Sun shadow rays).
+/// How rays are traced through meshes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TraceMode {
-    /// One ray at a time.
+    /// One ray at a time through the binary tree: the reference the other modes are tested
+    /// and measured against.
     SingleRay,
-    /// Packets of [`LANES`] rays with the given kernels.
+    /// Camera rays and their Sun shadow rays in packets of [`LANES`] through the binary tree,
+    /// every other ray one at a time through the wide tree ([`super::wide`]), with the given
+    /// kernels.
     Packets(SimdLevel),
 }
 
@@ -189,8 +192,8 @@ pub enum TraceMode {
 pub const SIMD_ENV: &str = "SHAPECUBE_SIMD";
 
 impl TraceMode {
-    /// Reads a mode: `auto` (or empty: the best packets this CPU runs), `avx2`, `sse4.1`,
-    /// `scalar` (portable packet code), or `single` (no packets). A level the CPU lacks is
+    /// Reads a mode: `auto` (or empty: the best kernels this CPU runs), `avx2`, `sse4.1`,
+    /// `scalar` (portable kernels), or `single` (no packets, no wide tree). A level the CPU lacks is
     /// replaced by the best one below it.
     pub fn parse(s: &str) -> Result<TraceMode, String> {
         Ok(match s.trim().to_ascii_lowercase().as_str() {
@@ -295,8 +298,10 @@ pub(crate) fn unoccluded(
     }
 }
 
-/// Eight `f32` lanes; comparisons give all-ones / all-zeros lanes, as SSE and AVX do.
-pub(crate) trait Lanes: Copy {
+/// Eight `f32` lanes; comparisons give all-ones / all-zeros lanes, as SSE and AVX do. The x86
+/// implementations' methods may only run inside the `target_feature` kernels of their level
+/// (they are `inline(always)` into them), which are reached only after `SimdLevel::usable`.
+pub(in crate::geometry) trait Lanes: Copy {
     fn splat(x: f32) -> Self;
     fn load(a: &[f32; LANES]) -> Self;
     fn store(self, a: &mut [f32; LANES]);
@@ -339,7 +344,7 @@ pub(crate) trait Lanes: Copy {
 
 /// Portable lanes: plain arrays (the compiler may vectorise them for the baseline target).
 #[derive(Clone, Copy)]
-pub(crate) struct Portable([f32; LANES]);
+pub(in crate::geometry) struct Portable([f32; LANES]);
 
 const TRUE: f32 = f32::from_bits(u32::MAX);
 
@@ -447,7 +452,7 @@ impl Lanes for Portable {
 }
 
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-pub(crate) mod x86 {
+pub(in crate::geometry) mod x86 {
     //! The SSE4.1 and AVX lanes and the kernels compiled for them. The lane methods are
     //! `inline(always)` into the `target_feature` entry points, where the intrinsics inline.
 
@@ -480,7 +485,7 @@ pub(crate) mod x86 {
 
     /// One AVX register.
     #[derive(Clone, Copy)]
-    pub(crate) struct Avx(__m256);
+    pub(in crate::geometry) struct Avx(__m256);
 
     // SAFETY (every `unsafe` block below): these methods are only reached from the
     // `#[target_feature(enable = "avx2")]` entry points, which run only on CPUs with AVX2.
@@ -570,7 +575,7 @@ pub(crate) mod x86 {
 
     /// Two SSE registers (lanes 0–3, 4–7).
     #[derive(Clone, Copy)]
-    pub(crate) struct Sse41(__m128, __m128);
+    pub(in crate::geometry) struct Sse41(__m128, __m128);
 
     // SAFETY (every `unsafe` block below): only reached from the
     // `#[target_feature(enable = "sse4.1")]` entry points, run only on CPUs with SSE4.1.

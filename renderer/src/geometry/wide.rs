@@ -1,23 +1,27 @@
-//! An 8-wide BVH for single rays that do not travel together (bounce rays and their shadow
-//! rays), collapsed from obvhs' BVH2.
+//! An 8-wide BVH for single rays, collapsed from obvhs' BVH2: the tree every single-ray
+//! query of a mesh goes through in packet mode (bounce rays and their shadow rays, which
+//! scatter; camera rays and their Sun shadow rays go as packets through the binary tree).
 //!
 //! A packet pays for every lane at every node the union of its lanes visits; rays leaving a
 //! surface in random directions share only the first few nodes, so one ray at a time is the
 //! better unit for them. A binary tree then tests two boxes per step and pushes one; here a
 //! node holds up to [`WIDTH`] children, whose boxes are slab-tested together in one SIMD
 //! register (the ray splatted across the lanes, a child per lane), and the children entered
-//! are visited nearest first: fewer steps, fewer unpredictable branches, and the triangles of
-//! a leaf tested together too (measured rates in the README, "Speed").
+//! are visited nearest first, leaves before inner nodes: fewer steps, fewer unpredictable
+//! branches, and the triangles of a leaf tested together too (rates in the README, "Speed").
 //!
 //! The children are the binary tree's own nodes (a node is opened into its two children,
 //! largest box first, until there are [`WIDTH`]), with their exact boxes; a subtree of at most
-//! [`WIDTH`] triangles is a leaf, its triangles in one [`TrianglePack`] tested in one register.
-//! Everything else is the binary tree's: the same slab-test values ([`super::bvh`]'s
-//! expressions, the entry plane of each axis chosen by the direction's sign; its
-//! `t_max · CULL_MARGIN` culling), the same triangles in the same slots, the same
-//! Möller–Trumbore per lane and the same tie rule. The closest hit is the least `(t, slot)`
-//! whatever the visiting order, so the answers are those of the binary tree's single-ray
-//! traversal, bit for bit (tested below, and through whole renders in `tests/packets.rs`).
+//! [`WIDTH`] triangles is a leaf, its triangles in one [`TrianglePack`] tested in one register,
+//! each lane only where the slab test passes its own binary leaf's box. So a triangle is tested
+//! exactly when the binary tree would test it: a box's slab interval contains that of every box
+//! inside it (rounding is monotonic), so a leaf that passes has ancestors that pass. The rest is
+//! the binary tree's too: the same slab-test values ([`super::bvh`]'s expressions, each axis'
+//! entry plane chosen by the direction's sign), its `t_max · CULL_MARGIN` culling, the same
+//! triangles in the same slots, the same Möller–Trumbore per lane and the same tie rule. The
+//! closest hit is the least `(t, slot)` whatever the visiting order, so the answers are those
+//! of the binary tree's single-ray traversal, bit for bit (tested below on rays of every kind,
+//! and through whole renders in `tests/packets.rs`, whose single-ray mode is the binary tree).
 
 use obvhs::bvh2::node::Bvh2Node;
 
@@ -58,9 +62,14 @@ impl WideNode {
 }
 
 /// Up to [`WIDTH`] triangles of one leaf in SoA form (a lane each), tested against a ray
-/// together: the triangles of [`super::bvh::PreparedTriangle`] with their leaf slots.
+/// together: the triangles of [`super::bvh::PreparedTriangle`] with their leaf slots and the
+/// boxes of the binary leaves they come from.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct TrianglePack {
+    /// Per axis, the lane's binary leaf's box minimum.
+    min: [[f32; WIDTH]; 3],
+    /// Per axis, the lane's binary leaf's box maximum.
+    max: [[f32; WIDTH]; 3],
     v0: [[f32; WIDTH]; 3],
     e1: [[f32; WIDTH]; 3],
     e2: [[f32; WIDTH]; 3],
@@ -85,7 +94,7 @@ impl WideBvh {
             && (root.is_leaf() || nodes.len() >= 3)
         {
             let sizes = subtree_sizes(nodes);
-            if sizes[0] as usize <= WIDTH {
+            if root.is_leaf() || sizes[0] as usize <= WIDTH {
                 let mut node = WideNode::empty();
                 let (first, count) = wide.add_packs(nodes, tris, 0);
                 set_child(&mut node, 0, root, first, count);
@@ -105,12 +114,13 @@ impl WideBvh {
         tris: &[PreparedTriangle],
         index: usize,
     ) -> (u32, u32) {
+        // (slot, index of its binary leaf)
         let mut slots = Vec::new();
         let mut todo = vec![index];
         while let Some(i) = todo.pop() {
             let n = &bvh2[i];
             if n.is_leaf() {
-                slots.extend(n.first_index..n.first_index + n.prim_count);
+                slots.extend((n.first_index..n.first_index + n.prim_count).map(|s| (s, i)));
             } else {
                 todo.push(n.first_index as usize + 1);
                 todo.push(n.first_index as usize);
@@ -119,15 +129,21 @@ impl WideBvh {
         let first = self.packs.len() as u32;
         for chunk in slots.chunks(WIDTH) {
             let mut pack = TrianglePack {
+                // Empty lanes: boxes no ray enters (and `present` excludes them anyway).
+                min: [[f32::INFINITY; WIDTH]; 3],
+                max: [[f32::NEG_INFINITY; WIDTH]; 3],
                 v0: [[0.0; WIDTH]; 3],
                 e1: [[0.0; WIDTH]; 3],
                 e2: [[0.0; WIDTH]; 3],
                 slot: [NO_SLOT; WIDTH],
                 present: 0,
             };
-            for (lane, &slot) in chunk.iter().enumerate() {
+            for (lane, &(slot, leaf)) in chunk.iter().enumerate() {
                 let t = &tris[slot as usize];
+                let b = bvh2[leaf].aabb();
                 for axis in 0..3 {
+                    pack.min[axis][lane] = b.min[axis];
+                    pack.max[axis][lane] = b.max[axis];
                     pack.v0[axis][lane] = t.v0[axis];
                     pack.e1[axis][lane] = t.e1[axis];
                     pack.e2[axis][lane] = t.e2[axis];
@@ -194,7 +210,7 @@ impl WideBvh {
             // SAFETY: callers pass a level this CPU supports (`SimdLevel::usable`).
             SimdLevel::Avx2 => unsafe { x86::closest_avx(self, ray, tmax) },
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-            // SAFETY: as above.
+            // SAFETY: `usable` checked that the CPU has SSE4.1.
             SimdLevel::Sse41 => unsafe { x86::closest_sse41(self, ray, tmax) },
             _ => closest_kernel::<Portable>(self, ray, tmax),
         }
@@ -208,7 +224,7 @@ impl WideBvh {
             // SAFETY: callers pass a level this CPU supports (`SimdLevel::usable`).
             SimdLevel::Avx2 => unsafe { x86::unoccluded_avx(self, ray, tmax) },
             #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
-            // SAFETY: as above.
+            // SAFETY: `usable` checked that the CPU has SSE4.1.
             SimdLevel::Sse41 => unsafe { x86::unoccluded_sse41(self, ray, tmax) },
             _ => unoccluded_kernel::<Portable>(self, ray, tmax),
         }
@@ -287,26 +303,39 @@ fn splat<V: Lanes>(ray: &ScalarRay) -> Splat<V> {
 /// one: the values `min(t₁, t₂)` and `max(t₁, t₂)` would give, as rounding is monotonic.
 #[inline(always)]
 fn box_test<V: Lanes>(node: &WideNode, r: &Splat<V>, limit: f32) -> (V, u32) {
-    let plane = |axis: usize, far: bool| {
-        if r.negative[axis] != far {
-            &node.max[axis]
+    let (tnear, hit) = slab_test(&node.min, &node.max, r, limit);
+    (tnear, hit & node.present)
+}
+
+/// The slab test of a box per lane (`min`, `max` per axis): entry distances and the bits of the
+/// lanes entered at or before `limit`.
+#[inline(always)]
+fn slab_test<V: Lanes>(
+    min: &[[f32; WIDTH]; 3],
+    max: &[[f32; WIDTH]; 3],
+    r: &Splat<V>,
+    limit: f32,
+) -> (V, u32) {
+    let [(nx, fx), (ny, fy), (nz, fz)] = [0, 1, 2].map(|axis| {
+        if r.negative[axis] {
+            (&max[axis], &min[axis])
         } else {
-            &node.min[axis]
+            (&min[axis], &max[axis])
         }
-    };
-    let tnx = V::load(plane(0, false)).sub(r.o[0]).mul(r.inv[0]);
-    let tny = V::load(plane(1, false)).sub(r.o[1]).mul(r.inv[1]);
-    let tnz = V::load(plane(2, false)).sub(r.o[2]).mul(r.inv[2]);
-    let tfx = V::load(plane(0, true)).sub(r.o[0]).mul(r.inv[0]);
-    let tfy = V::load(plane(1, true)).sub(r.o[1]).mul(r.inv[1]);
-    let tfz = V::load(plane(2, true)).sub(r.o[2]).mul(r.inv[2]);
+    });
+    let tnx = V::load(nx).sub(r.o[0]).mul(r.inv[0]);
+    let tny = V::load(ny).sub(r.o[1]).mul(r.inv[1]);
+    let tnz = V::load(nz).sub(r.o[2]).mul(r.inv[2]);
+    let tfx = V::load(fx).sub(r.o[0]).mul(r.inv[0]);
+    let tfy = V::load(fy).sub(r.o[1]).mul(r.inv[1]);
+    let tfz = V::load(fz).sub(r.o[2]).mul(r.inv[2]);
     let tnear = tnx.max(tny).max(tnz);
     let tfar = tfx.min(tfy).min(tfz);
     let hit = tfar
         .ge(tnear)
         .and(tfar.ge(V::splat(0.0)))
         .and(tnear.le(V::splat(limit)));
-    (tnear, hit.bits() & node.present)
+    (tnear, hit.bits())
 }
 
 /// A stack entry: an inner node with its box's entry distance.
@@ -365,10 +394,15 @@ fn dot<V: Lanes>(a: [V; 3], b: [V; 3]) -> V {
     a[0].mul(b[0]).add(a[1].mul(b[1])).add(a[2].mul(b[2]))
 }
 
-/// Möller–Trumbore of [`super::bvh`] for the ray against every triangle of `pack`, the same
-/// expressions per lane: `(t, b1, b2)` and the bits of the lanes with a hit at `t > tmin`.
+/// Möller–Trumbore of [`super::bvh`] for the ray against every triangle of `pack` whose binary
+/// leaf's box the ray enters by `limit` (as the binary tree tests it), the same expressions per
+/// lane: `(t, b1, b2)` and the bits of the lanes with a hit at `t > tmin`.
 #[inline(always)]
-fn intersect_pack<V: Lanes>(pack: &TrianglePack, r: &Splat<V>) -> (V, V, V, u32) {
+fn intersect_pack<V: Lanes>(pack: &TrianglePack, r: &Splat<V>, limit: f32) -> (V, V, V, u32) {
+    let entered = slab_test(&pack.min, &pack.max, r, limit).1 & pack.present;
+    if entered == 0 {
+        return (V::splat(0.0), V::splat(0.0), V::splat(0.0), 0);
+    }
     // (No closures: they would be compiled without the kernel's target features.)
     let (v0, e1, e2) = (load3(&pack.v0), load3(&pack.e1), load3(&pack.e2));
     let p = cross(r.d, e2);
@@ -387,7 +421,7 @@ fn intersect_pack<V: Lanes>(pack: &TrianglePack, r: &Splat<V>) -> (V, V, V, u32)
         .and(b2.ge(zero))
         .and(b1.add(b2).le(one))
         .and(t.gt(r.tmin));
-    (t, b1, b2, valid.bits() & pack.present)
+    (t, b1, b2, valid.bits() & entered)
 }
 
 #[inline(always)]
@@ -444,7 +478,7 @@ fn closest_kernel<V: Lanes>(bvh: &WideBvh, ray: &ScalarRay, tmax: f32) -> Best {
 /// Tests the ray against the triangles of `pack`, keeping the best hit.
 #[inline(always)]
 fn test_pack<V: Lanes>(pack: &TrianglePack, r: &Splat<V>, best: &mut Best) {
-    let (t, b1, b2, mut valid) = intersect_pack::<V>(pack, r);
+    let (t, b1, b2, mut valid) = intersect_pack::<V>(pack, r, best.t * CULL_MARGIN);
     if valid == 0 {
         return;
     }
@@ -490,7 +524,7 @@ fn unoccluded_kernel<V: Lanes>(bvh: &WideBvh, ray: &ScalarRay, tmax: f32) -> boo
                 continue;
             }
             for pack in &bvh.packs[child as usize..(child + count) as usize] {
-                let (t, _, _, valid) = intersect_pack::<V>(pack, &r);
+                let (t, _, _, valid) = intersect_pack::<V>(pack, &r, limit);
                 if valid & t.lt(tmax_v).bits() != 0 {
                     return false;
                 }
@@ -534,14 +568,16 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     use super::super::analogs;
-    use super::super::bvh::{MeshBvh, to_f32};
+    use super::super::bvh::{MeshBvh, TriangleHit, to_f32};
     use super::super::mesh::TriMesh;
     use super::*;
 
     /// Rays of every kind the renderer traces on `mesh`: from afar toward the body, and from
     /// surface points (offset along the face normal) in random directions of the upper
-    /// hemisphere, many of them grazing; some with a finite `tmax`.
-    fn rays(mesh: &TriMesh, n: usize, seed: u64) -> Vec<(Vec3A, Vec3A, f32)> {
+    /// hemisphere, many of them grazing; some along a coordinate axis or a coordinate plane
+    /// (exact zeros in the direction, where the slab test's inverse is clamped), some aimed at
+    /// a vertex or an edge's midpoint, some with a finite `tmax` or a positive `tmin`.
+    fn rays(mesh: &TriMesh, n: usize, seed: u64) -> Vec<(Vec3A, Vec3A, f32, f32)> {
         let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
         let radius = mesh.max_distance_from(DVec3::ZERO) as f32;
         let unit = |rng: &mut rand::rngs::StdRng| loop {
@@ -562,51 +598,82 @@ mod tests {
                 } else {
                     f32::INFINITY
                 };
-                if i % 3 == 0 {
-                    let from = 6.0 * radius * unit(&mut rng);
-                    let target = 0.5 * radius * unit(&mut rng);
-                    return (from, (target - from).normalize(), tmax);
-                }
+                let tmin = if i % 11 == 0 {
+                    radius * rng.random_range(0.0..0.5)
+                } else {
+                    0.0
+                };
                 let f = rng.random_range(0..mesh.faces.len());
                 let [a, b, c] = mesh.triangle(f).map(to_f32);
-                let n = (b - a).cross(c - a).normalize();
-                let (u, v): (f32, f32) = (rng.random(), rng.random());
-                let (u, v) = if u + v > 1.0 {
-                    (1.0 - u, 1.0 - v)
-                } else {
-                    (u, v)
+                let from_afar = 6.0 * radius * unit(&mut rng);
+                let (o, d) = match i % 7 {
+                    // Toward a random point of the body's ball.
+                    0 => (
+                        from_afar,
+                        (0.5 * radius * unit(&mut rng) - from_afar).normalize(),
+                    ),
+                    // At a vertex, or an edge's midpoint, from afar.
+                    1 => (from_afar, (a - from_afar).normalize()),
+                    2 => (from_afar, (0.5 * (b + c) - from_afar).normalize()),
+                    // From the face along an axis or in a coordinate plane (exact zeros).
+                    3 | 4 => {
+                        let n = (b - a).cross(c - a).normalize();
+                        let p = (a + b + c) / 3.0 + 1e-4 * radius * n;
+                        let axis = rng.random_range(0..3);
+                        let mut d = Vec3A::ZERO;
+                        d[axis] = if rng.random::<bool>() { 1.0 } else { -1.0 };
+                        if i % 7 == 4 {
+                            d[(axis + 1) % 3] = rng.random_range(-1.0..1.0);
+                        }
+                        (p, d.normalize())
+                    }
+                    // From a random point of the face into its upper hemisphere, half grazing.
+                    _ => {
+                        let n = (b - a).cross(c - a).normalize();
+                        let (u, v): (f32, f32) = (rng.random(), rng.random());
+                        let (u, v) = if u + v > 1.0 {
+                            (1.0 - u, 1.0 - v)
+                        } else {
+                            (u, v)
+                        };
+                        let p = a + u * (b - a) + v * (c - a) + 1e-4 * radius * n;
+                        let mut d = unit(&mut rng);
+                        if d.dot(n) < 0.0 {
+                            d = -d;
+                        }
+                        if i % 2 == 0 {
+                            d = (d - 0.97 * d.dot(n) * n).normalize();
+                        }
+                        (p, d)
+                    }
                 };
-                let p = a + u * (b - a) + v * (c - a) + 1e-4 * radius * n;
-                let mut d = unit(&mut rng);
-                if d.dot(n) < 0.0 {
-                    d = -d;
-                }
-                if i % 2 == 0 {
-                    // Grazing: nearly in the face's plane.
-                    d = (d - 0.97 * d.dot(n) * n).normalize();
-                }
-                (p, d, tmax)
+                (o, d, tmin, tmax)
             })
             .collect()
     }
 
-    fn check(mesh: &TriMesh, seed: u64) -> (usize, usize) {
+    /// Checks every ray of [`rays`] through the wide tree (every SIMD level) against the
+    /// binary tree; returns how many hit and how many the binary tree found blocked.
+    fn check(mesh: &TriMesh, n: usize, seed: u64) -> (usize, usize) {
         let bvh = MeshBvh::build(mesh);
         let (mut hits, mut blocked) = (0, 0);
-        for (o, d, tmax) in rays(mesh, 20_000, seed) {
-            let reference = bvh.closest_hit_binary(o, d, 0.0, tmax);
-            let open = bvh.unoccluded_binary(o, d, 0.0, tmax);
+        for (o, d, tmin, tmax) in rays(mesh, n, seed) {
+            let reference = bvh.closest_hit_binary(o, d, tmin, tmax);
+            let open = bvh.unoccluded_binary(o, d, tmin, tmax);
             hits += reference.is_some() as usize;
             blocked += !open as usize;
+            let bits = |h: Option<TriangleHit>| {
+                h.map(|h| (h.t.to_bits(), h.face, h.b1.to_bits(), h.b2.to_bits()))
+            };
             for level in SimdLevel::supported() {
-                let wide = bvh.closest_hit_wide(level, o, d, 0.0, tmax);
+                let wide = bvh.closest_hit_wide(level, o, d, tmin, tmax);
                 assert_eq!(
-                    wide.map(|h| (h.t.to_bits(), h.face, h.b1.to_bits(), h.b2.to_bits())),
-                    reference.map(|h| (h.t.to_bits(), h.face, h.b1.to_bits(), h.b2.to_bits())),
-                    "{level:?}: ray {o} → {d} (tmax {tmax})"
+                    bits(wide),
+                    bits(reference),
+                    "{level:?}: ray {o} → {d} ({tmin}..{tmax})"
                 );
                 assert_eq!(
-                    bvh.unoccluded_wide(level, o, d, 0.0, tmax),
+                    bvh.unoccluded_wide(level, o, d, tmin, tmax),
                     open,
                     "{level:?}"
                 );
@@ -619,20 +686,43 @@ mod tests {
     fn the_wide_tree_answers_what_the_binary_tree_answers() {
         for (key, seed) in [("itokawa", 3), ("bennu", 5), ("67p", 7)] {
             let mesh = analogs::find(key).unwrap().mesh(seed);
-            let (hits, blocked) = check(&mesh, seed);
+            let (hits, blocked) = check(&mesh, 30_000, seed);
             // Both outcomes are exercised often.
-            assert!(hits > 4_000 && hits < 18_000, "{key}: {hits} hits");
-            assert!(blocked == hits, "{key}: occlusion and closest hits agree");
+            assert!(hits > 6_000 && hits < 27_000, "{key}: {hits} hits");
+            assert!(blocked > 6_000, "{key}: {blocked} blocked");
         }
         let sphere = TriMesh::icosphere(1.0, DVec3::ZERO, 3);
-        check(&sphere, 1);
+        check(&sphere, 5_000, 1);
     }
 
     #[test]
-    fn every_child_is_a_binary_node_and_every_triangle_is_reached_once() {
+    fn small_trees_are_traced_alike() {
+        // A root that is one leaf, a root with a few leaves, and the empty mesh.
+        let sphere = TriMesh::icosphere(1.0, DVec3::ZERO, 1);
+        for faces in [1, 5, 8, 9, 16, 17, 40] {
+            let mesh = TriMesh {
+                vertices: sphere.vertices.clone(),
+                faces: sphere.faces[..faces].to_vec(),
+            };
+            check(&mesh, 2_000, faces as u64);
+        }
+        let empty = MeshBvh::build(&TriMesh {
+            vertices: Vec::new(),
+            faces: Vec::new(),
+        });
+        assert!(
+            empty
+                .closest_hit_wide(SimdLevel::best(), Vec3A::ZERO, Vec3A::X, 0.0, 1.0)
+                .is_none()
+        );
+        assert!(empty.unoccluded_wide(SimdLevel::best(), Vec3A::ZERO, Vec3A::X, 0.0, 1.0));
+    }
+
+    #[test]
+    fn every_triangle_is_in_one_pack_under_a_box_that_holds_it() {
         let mesh = analogs::find("itokawa").unwrap().mesh(1);
         let bvh = MeshBvh::build(&mesh);
-        let wide = bvh.wide_tree();
+        let (wide, tris) = bvh.wide_tree();
         let mut seen = vec![0u32; mesh.faces.len()];
         for node in &wide.nodes {
             assert!(node.present != 0);
@@ -648,6 +738,17 @@ mod tests {
                         for l in 0..WIDTH {
                             if pack.present >> l & 1 == 1 {
                                 seen[pack.slot[l] as usize] += 1;
+                                // The triangle lies in its leaf's box (up to the rounding of
+                                // `v0 + e`), inside the child's box.
+                                let t = &tris[pack.slot[l] as usize];
+                                for v in [t.v0, t.v0 + t.e1, t.v0 + t.e2] {
+                                    for axis in 0..3 {
+                                        let (lo, hi) = (pack.min[axis][l], pack.max[axis][l]);
+                                        let tol = 1e-6 * (1.0 + v[axis].abs());
+                                        assert!(lo - tol <= v[axis] && v[axis] <= hi + tol);
+                                        assert!(node.min[axis][i] <= lo && hi <= node.max[axis][i]);
+                                    }
+                                }
                             }
                         }
                     }
