@@ -12,7 +12,7 @@
 //!
 //! The children are the binary tree's own nodes (a node is opened into its two children,
 //! largest box first, until there are [`WIDTH`]), with their exact boxes; a subtree of at most
-//! [`WIDTH`] triangles is a leaf, its triangles in one [`TrianglePack`] tested in one register,
+//! [`WIDTH`] triangles is a leaf, its triangles in one pack tested in one register,
 //! each lane only where the slab test passes its own binary leaf's box. So a triangle is tested
 //! exactly when the binary tree would test it: a box's slab interval contains that of every box
 //! inside it (rounding is monotonic), so a leaf that passes has ancestors that pass. The rest is
