@@ -1,6 +1,7 @@
-//! Packet tracing changes nothing: the same scene rendered one ray at a time and with packets
-//! at every SIMD level this CPU supports gives byte-identical radiance (and the same ray
-//! counts). One test in this file, as it switches the process-wide trace mode.
+//! Packets and the wide tree change nothing: the same scene rendered one ray at a time through
+//! the binary tree (`single`, the reference) and with packets and the wide tree at every SIMD
+//! level this CPU supports gives byte-identical radiance (and the same ray counts). One test in
+//! this file, as it switches the process-wide trace mode.
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
