@@ -878,18 +878,34 @@ fn splat3<V: Lanes>(v: Vec3A) -> [V; 3] {
 /// with `t > tmin` (the caller compares with its `t_max`).
 #[inline(always)]
 fn intersect<V: Lanes>(tri: &PreparedTriangle, r: &Rays<V>) -> (V, V, V, V) {
-    let (e1, e2, v0) = (
+    let (v0, e1, e2) = (
+        splat3::<V>(tri.v0),
         splat3::<V>(tri.e1),
         splat3::<V>(tri.e2),
-        splat3::<V>(tri.v0),
     );
-    let p = cross(r.d, e2);
+    moller_trumbore(v0, e1, e2, &r.o, &r.d, r.tmin)
+}
+
+/// The expressions and predicates of [`super::bvh`]'s Möller–Trumbore, lane by lane, for
+/// triangles (`v0`, `e1 = v1 − v0`, `e2 = v2 − v0`) and rays (`o`, `d`) of which either side
+/// may be splatted: packets test one triangle against their rays, the wide tree one ray
+/// against a leaf's triangles. `(t, b1, b2, valid)`, `valid` meaning a hit with `t > tmin`.
+#[inline(always)]
+pub(in crate::geometry) fn moller_trumbore<V: Lanes>(
+    v0: [V; 3],
+    e1: [V; 3],
+    e2: [V; 3],
+    o: &[V; 3],
+    d: &[V; 3],
+    tmin: V,
+) -> (V, V, V, V) {
+    let p = cross(*d, e2);
     let det = dot(e1, p);
     let inv_det = V::splat(1.0).div(det);
-    let s = [r.o[0].sub(v0[0]), r.o[1].sub(v0[1]), r.o[2].sub(v0[2])];
+    let s = [o[0].sub(v0[0]), o[1].sub(v0[1]), o[2].sub(v0[2])];
     let b1 = dot(s, p).mul(inv_det);
     let q = cross(s, e1);
-    let b2 = dot(r.d, q).mul(inv_det);
+    let b2 = dot(*d, q).mul(inv_det);
     let t = dot(e2, q).mul(inv_det);
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
     let valid = det
@@ -898,7 +914,7 @@ fn intersect<V: Lanes>(tri: &PreparedTriangle, r: &Rays<V>) -> (V, V, V, V) {
         .and(b1.le(one))
         .and(b2.ge(zero))
         .and(b1.add(b2).le(one))
-        .and(t.gt(r.tmin));
+        .and(t.gt(tmin));
     (t, b1, b2, valid)
 }
 

@@ -26,7 +26,7 @@
 use obvhs::bvh2::node::Bvh2Node;
 
 use super::bvh::{Best, CULL_MARGIN, NO_SLOT, PreparedTriangle, ScalarRay, Stack, replaces};
-use super::packet::{Lanes, Portable, SimdLevel};
+use super::packet::{Lanes, Portable, SimdLevel, moller_trumbore};
 
 /// Children per node: one per lane of the packet kernels' registers.
 pub const WIDTH: usize = super::packet::LANES;
@@ -380,20 +380,6 @@ fn load3<V: Lanes>(a: &[[f32; WIDTH]; 3]) -> [V; 3] {
     [V::load(&a[0]), V::load(&a[1]), V::load(&a[2])]
 }
 
-#[inline(always)]
-fn cross<V: Lanes>(a: [V; 3], b: [V; 3]) -> [V; 3] {
-    [
-        a[1].mul(b[2]).sub(a[2].mul(b[1])),
-        a[2].mul(b[0]).sub(a[0].mul(b[2])),
-        a[0].mul(b[1]).sub(a[1].mul(b[0])),
-    ]
-}
-
-#[inline(always)]
-fn dot<V: Lanes>(a: [V; 3], b: [V; 3]) -> V {
-    a[0].mul(b[0]).add(a[1].mul(b[1])).add(a[2].mul(b[2]))
-}
-
 /// Möller–Trumbore of [`super::bvh`] for the ray against every triangle of `pack` whose binary
 /// leaf's box the ray enters by `limit` (as the binary tree tests it), the same expressions per
 /// lane: `(t, b1, b2)` and the bits of the lanes with a hit at `t > tmin`.
@@ -403,24 +389,8 @@ fn intersect_pack<V: Lanes>(pack: &TrianglePack, r: &Splat<V>, limit: f32) -> (V
     if entered == 0 {
         return (V::splat(0.0), V::splat(0.0), V::splat(0.0), 0);
     }
-    // (No closures: they would be compiled without the kernel's target features.)
     let (v0, e1, e2) = (load3(&pack.v0), load3(&pack.e1), load3(&pack.e2));
-    let p = cross(r.d, e2);
-    let det = dot(e1, p);
-    let inv_det = V::splat(1.0).div(det);
-    let s = [r.o[0].sub(v0[0]), r.o[1].sub(v0[1]), r.o[2].sub(v0[2])];
-    let b1 = dot(s, p).mul(inv_det);
-    let q = cross(s, e1);
-    let b2 = dot(r.d, q).mul(inv_det);
-    let t = dot(e2, q).mul(inv_det);
-    let (zero, one) = (V::splat(0.0), V::splat(1.0));
-    let valid = det
-        .ne(zero)
-        .and(b1.ge(zero))
-        .and(b1.le(one))
-        .and(b2.ge(zero))
-        .and(b1.add(b2).le(one))
-        .and(t.gt(r.tmin));
+    let (t, b1, b2, valid) = moller_trumbore(v0, e1, e2, &r.o, &r.d, r.tmin);
     (t, b1, b2, valid.bits() & entered)
 }
 
