@@ -684,8 +684,8 @@ impl<'a> Tracer<'a> {
             if wi.z <= 0.0 {
                 return None;
             }
-            let pdf = region.pdf(local);
-            (world_dir, wi, brdf.eval(v.wo, wi), brdf.pdf(v.wo, wi), pdf)
+            let (value, brdf_pdf) = brdf.eval_pdf(v.wo, wi);
+            (world_dir, wi, value, brdf_pdf, region.pdf(local))
         } else {
             let b = brdf.sample(v.wo, glam::Vec2::new((u.x - q) / (1.0 - q), u.y))?;
             let world_dir = v.frame.to_world(b.wi);

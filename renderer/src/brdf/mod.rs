@@ -75,6 +75,13 @@ pub trait Brdf: Send + Sync {
         cosine_hemisphere_pdf(wi)
     }
 
+    /// `(f_r(wo, wi), pdf(wo, wi))` together: what weighting a direction drawn by another
+    /// strategy needs (the horizon mixture of [`crate::integrator`]). Models whose value and
+    /// density share terms compute them once.
+    fn eval_pdf(&self, wo: Vec3A, wi: Vec3A) -> (f32, f32) {
+        (self.eval(wo, wi), self.pdf(wo, wi))
+    }
+
     /// Draws `wi` for `wo` from two uniform numbers, with `f_r` and the density there; `None`
     /// when `wo` is below the horizon or the draw falls below it. The default is cosine-weighted
     /// sampling, a good match for diffuse models.

@@ -173,12 +173,32 @@ impl HorizonRegion<'_> {
         if w.z <= 0.0 {
             return 0.0;
         }
-        let phi = w.y.atan2(w.x).rem_euclid(TAU);
-        let bin = ((phi / TAU * AZIMUTH_BINS as f32) as usize).min(AZIMUTH_BINS - 1);
-        if w.z * w.z > self.sin2_elevation[bin] {
+        if w.z * w.z > self.sin2_elevation[octant(w.x, w.y)] {
             return 0.0;
         }
         w.z * AZIMUTH_BINS as f32 / (PI * self.total)
+    }
+}
+
+/// The azimuth bin of `(x, y)`: `⌊φ / 45°⌋` for `φ = atan2(y, x)` in `[0°, 360°)`, from the
+/// signs and the larger of `|x|`, `|y|` instead of an arctangent (a bin's lower edge belongs
+/// to it, as in the arctangent's form; the origin is bin 0).
+#[inline]
+fn octant(x: f32, y: f32) -> usize {
+    const _: () = assert!(AZIMUTH_BINS == 8, "octant() assumes 8 azimuth bins");
+    if y >= 0.0 && x > 0.0 {
+        if y < x { 0 } else { 1 }
+    } else if y > 0.0 {
+        // x ≤ 0
+        if y > -x { 2 } else { 3 }
+    } else if x < 0.0 {
+        // y ≤ 0
+        if y > x { 4 } else { 5 }
+    } else if y < 0.0 {
+        // x ≥ 0
+        if -y > x { 6 } else { 7 }
+    } else {
+        0
     }
 }
 
@@ -192,6 +212,42 @@ mod tests {
     fn region(bins: [f32; AZIMUTH_BINS]) -> (Vec<[f32; AZIMUTH_BINS]>, f32) {
         let total = bins.iter().sum();
         (vec![bins], total)
+    }
+
+    #[test]
+    fn octants_are_the_arctangent_bins() {
+        let by_atan = |x: f32, y: f32| {
+            let phi = y.atan2(x).rem_euclid(TAU);
+            ((phi / TAU * AZIMUTH_BINS as f32) as usize).min(AZIMUTH_BINS - 1)
+        };
+        // Away from the bin edges (where rounding may put either side) the two agree.
+        for k in 0..100_000 {
+            let phi = TAU * (k as f32 + 0.5) / 100_000.0;
+            let (x, y) = (phi.cos(), phi.sin());
+            let edge = (phi / (TAU / 8.0)).fract();
+            if edge.min(1.0 - edge) > 1e-4 {
+                assert_eq!(octant(x, y), by_atan(x, y), "at {phi}");
+                assert_eq!(octant(3.0 * x, 3.0 * y), by_atan(x, y));
+            }
+        }
+        // The axes and diagonals start their bins, as in the arctangent's form.
+        let edges = [
+            (1.0, 0.0, 0),
+            (1.0, -0.0, 0),
+            (1.0, 1.0, 1),
+            (0.0, 1.0, 2),
+            (-1.0, 1.0, 3),
+            (-1.0, 0.0, 4),
+            (-1.0, -0.0, 4),
+            (-1.0, -1.0, 5),
+            (0.0, -1.0, 6),
+            (-0.0, -1.0, 6),
+            (1.0, -1.0, 7),
+        ];
+        for (x, y, bin) in edges {
+            assert_eq!(octant(x, y), bin, "({x}, {y})");
+            assert_eq!(by_atan(x, y), bin, "({x}, {y}) by atan2");
+        }
     }
 
     #[test]
