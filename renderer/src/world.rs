@@ -1,7 +1,7 @@
 //! A scene made ready to render: geometry loaded, the camera pointed, the Sun resolved.
 
 use std::path::PathBuf;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use glam::{DVec3, Vec3A};
 use serde::Serialize;
@@ -44,8 +44,9 @@ pub struct World {
     pub brdf: Box<dyn Brdf>,
     /// What loading the mesh found (None for analytic bodies).
     pub mesh_report: Option<MeshReport>,
-    /// The faces' horizon regions, built on first use ([`World::horizon`]).
-    horizon: OnceLock<Option<HorizonMap>>,
+    /// The faces' horizon regions, built on first use ([`World::horizon`]) or taken from
+    /// another render of the same geometry ([`World::reuse_horizon`]).
+    horizon: OnceLock<Option<Arc<HorizonMap>>>,
 }
 
 impl World {
@@ -234,17 +235,46 @@ impl World {
     /// mesh bodies rendered with interreflection and `render.bounce_sampling = "horizon"`,
     /// built on the first call (faces in parallel; the same map on any number of threads).
     pub fn horizon(&self) -> Option<&HorizonMap> {
-        self.horizon
-            .get_or_init(|| match &self.body.shape {
-                Shape::Mesh { mesh, .. }
-                    if self.spec.render.max_bounces > 1
-                        && self.spec.render.bounce_sampling == BounceSampling::Horizon =>
-                {
-                    Some(HorizonMap::build(&self.body, mesh))
-                }
-                _ => None,
-            })
-            .as_ref()
+        self.horizon.get_or_init(|| self.build_horizon()).as_deref()
+    }
+
+    /// [`World::horizon`], shared: to hand to [`World::reuse_horizon`] of the next render of
+    /// the same body (a study renders each model from three views; a sweep, many times).
+    pub fn shared_horizon(&self) -> Option<Arc<HorizonMap>> {
+        self.horizon.get_or_init(|| self.build_horizon()).clone()
+    }
+
+    /// Takes `map` as this world's horizon map instead of building one, when the world uses
+    /// one, has not yet got it, and `map` was built for the same geometry (the same
+    /// [`HorizonMap::fingerprint_of`]): then the image is the one a fresh build gives, bit for
+    /// bit. Returns whether the map was taken.
+    pub fn reuse_horizon(&self, map: Arc<HorizonMap>) -> bool {
+        if self.horizon.get().is_some() || !self.uses_horizon() {
+            return false;
+        }
+        let Shape::Mesh { mesh, .. } = &self.body.shape else {
+            return false;
+        };
+        if map.fingerprint() != HorizonMap::fingerprint_of(&self.body, mesh) {
+            return false;
+        }
+        self.horizon.set(Some(map)).is_ok()
+    }
+
+    /// Whether the render draws bounces toward the faces' horizons (and so needs the map).
+    fn uses_horizon(&self) -> bool {
+        matches!(self.body.shape, Shape::Mesh { .. })
+            && self.spec.render.max_bounces > 1
+            && self.spec.render.bounce_sampling == BounceSampling::Horizon
+    }
+
+    fn build_horizon(&self) -> Option<Arc<HorizonMap>> {
+        match &self.body.shape {
+            Shape::Mesh { mesh, .. } if self.uses_horizon() => {
+                Some(Arc::new(HorizonMap::build(&self.body, mesh)))
+            }
+            _ => None,
+        }
     }
 
     /// Sun direction in the integrator's precision.

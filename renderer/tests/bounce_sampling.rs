@@ -88,3 +88,59 @@ fn horizon_sampling_keeps_the_interreflection_and_lowers_its_noise() {
     );
     assert!(horizon_spread < 0.7 * brdf_spread);
 }
+
+/// A scene of the analog `analog` seen from `camera`, 3 bounces with horizon sampling.
+fn horizon_world(analog: &str, camera: DVec3, phase_deg: f64) -> World {
+    let spec = SceneSpec::default()
+        .with_name("horizon-reuse")
+        .with_seed(5)
+        .with_camera(CameraSpec {
+            resolution: [40, 40],
+            ..CameraSpec::at(camera)
+        })
+        .with_sun(SunSpec::phase_azimuth(phase_deg, 10.0))
+        .with_shape(ShapeSpec::Analog(analog.into()))
+        .with_sampling(16, 3);
+    World::new(spec).unwrap()
+}
+
+#[test]
+fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image() {
+    // The map of one view serves another view of the same body at another phase ...
+    let first = horizon_world("itokawa", DVec3::new(0.2, -3.4, 0.6), 30.0);
+    let map = first
+        .shared_horizon()
+        .expect("a mesh with bounces has a map");
+    let fresh = horizon_world("itokawa", DVec3::new(3.4, 0.3, -0.5), 60.0);
+    let reusing = horizon_world("itokawa", DVec3::new(3.4, 0.3, -0.5), 60.0);
+    assert!(reusing.reuse_horizon(map.clone()));
+    assert!(std::sync::Arc::ptr_eq(
+        &reusing.shared_horizon().unwrap(),
+        &map
+    ));
+    // ... and the image is the one a fresh build gives, bit for bit.
+    assert_eq!(fresh.horizon(), reusing.horizon());
+    let a = render(&fresh, 16, Layers::default(), &|_| {});
+    let b = render(&reusing, 16, Layers::default(), &|_| {});
+    assert!(
+        a.radiance
+            .iter()
+            .zip(&b.radiance)
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
+    // Another body's map is refused (it would aim bounces at the wrong horizons), and so is
+    // a second map once the world has one.
+    let other = horizon_world("eros", DVec3::new(0.0, -120.0, 0.0), 30.0);
+    assert!(!other.reuse_horizon(map.clone()));
+    assert_ne!(other.horizon().unwrap().fingerprint(), map.fingerprint());
+    assert!(!fresh.reuse_horizon(map.clone()));
+    // A world that draws no bounces toward horizons takes none.
+    let spec = SceneSpec::default()
+        .with_name("direct")
+        .with_shape(ShapeSpec::Analog("itokawa".into()))
+        .with_camera(CameraSpec::at(DVec3::new(0.2, -3.4, 0.6)))
+        .with_sampling(16, 1);
+    let direct = World::new(spec).unwrap();
+    assert!(!direct.reuse_horizon(map));
+    assert!(direct.horizon().is_none());
+}

@@ -9,7 +9,9 @@
 //! changed spec re-renders exactly the images whose key it changes.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
+use renderer::geometry::HorizonMap;
 use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{
     BodySpec, CameraSpec, LookAt, OutputSpec, RenderSpec, SceneSpec, ShapeSpec, SunDirection,
@@ -144,20 +146,30 @@ impl ImageJob {
         (key == self.render_key).then_some(sidecar)
     }
 
-    /// Renders the image into `renders` (PNG, EXR, and the sidecar last); returns the sidecar.
+    /// Renders the image into `renders` (PNG, EXR, and the sidecar last); returns the sidecar
+    /// and the render's horizon map, if it used one.
+    ///
+    /// `horizon` is the map of an earlier render of the same model (another view): taken when
+    /// it was built for the same geometry ([`World::reuse_horizon`] checks), so the image is
+    /// the one a fresh build gives.
     pub fn render(
         &self,
         plan: &RenderPlan,
         radius: f64,
         spec_path: &Path,
         renders: &Path,
-    ) -> Result<Sidecar> {
+        horizon: Option<Arc<HorizonMap>>,
+    ) -> Result<(Sidecar, Option<Arc<HorizonMap>>)> {
         let world = World::new(self.scene(plan, radius, spec_path))?;
+        if let Some(map) = horizon {
+            world.reuse_horizon(map);
+        }
         let options = RenderOptions {
             out_dir: renders.to_owned(),
             spp: None,
             model_metadata: Some(self.metadata()),
         };
-        Ok(render_world(&world, &options, &|_| {})?.sidecar)
+        let sidecar = render_world(&world, &options, &|_| {})?.sidecar;
+        Ok((sidecar, world.shared_horizon()))
     }
 }

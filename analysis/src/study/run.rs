@@ -13,10 +13,12 @@
 //! the others: it is listed in the outcome and the report, and the run then fails.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
+use renderer::geometry::HorizonMap;
 use serde::Serialize;
 
 use super::cube::spec::Coord;
@@ -171,10 +173,11 @@ type Job<'a> = (&'a ImageJob, &'a PlanStore);
 /// A render's sidecar, or why it failed.
 type Rendered = std::result::Result<Sidecar, String>;
 
-/// `f` over `items` in parallel, in order, with at most two images per worker thread in
-/// flight. The renderer and the methods are parallel inside; a plain parallel map over the images
-/// lets a thread waiting inside one image start another (work stealing), so that hundreds of
-/// images hold their buffers at once (a 432-image sweep reached 22 GB and was killed).
+/// `f` over `items` in parallel, in order, with at most two items per worker thread in
+/// flight (an item is one image, or a model's images rendered one at a time). The renderer
+/// and the methods are parallel inside; a plain parallel map over the images lets a thread
+/// waiting inside one image start another (work stealing), so that hundreds of images hold
+/// their buffers at once (a 432-image sweep reached 22 GB and was killed).
 fn bounded_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let chunk = 2 * rayon::current_num_threads().max(1);
     let mut out = Vec::with_capacity(items.len());
@@ -182,6 +185,26 @@ fn bounded_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec
         out.extend(part.par_iter().map(&f).collect::<Vec<R>>());
     }
     out
+}
+
+/// At most this many images of one model are rendered one after another by one worker.
+const MAX_GROUP: usize = 12;
+
+/// The indices of images grouped by model (`models`: each image's OBJ file), groups in the
+/// order of their first image, at most [`MAX_GROUP`] to a group.
+fn same_model_groups<'a>(models: impl IntoIterator<Item = &'a Path>) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut open: std::collections::HashMap<&Path, usize> = Default::default();
+    for (i, model) in models.into_iter().enumerate() {
+        match open.get(model) {
+            Some(&g) if groups[g].len() < MAX_GROUP => groups[g].push(i),
+            _ => {
+                open.insert(model, groups.len());
+                groups.push(vec![i]);
+            }
+        }
+    }
+    groups
 }
 
 /// The distinct images of `tasks` (first occurrences, in task order) and, per task, its image.
@@ -239,19 +262,43 @@ pub(crate) fn execute(
     });
     let rendered = AtomicUsize::new(0);
     let pending: Vec<(&Job, Option<Sidecar>)> = jobs.iter().zip(current).collect();
-    let sidecars: Vec<std::result::Result<Sidecar, String>> =
-        bounded_map(&pending, |((job, store), current)| {
+    // The images of one model go together, one after another, so that its horizon map is
+    // built once for them all (the renders inside are parallel).
+    let groups = same_model_groups(jobs.iter().map(|(job, _)| job.obj.as_path()));
+    let rendered_groups: Vec<Vec<(usize, Rendered)>> = bounded_map(&groups, |group| {
+        let mut horizon: Option<Arc<HorizonMap>> = None;
+        let mut out = Vec::with_capacity(group.len());
+        for &i in group {
+            let ((job, store), current) = &pending[i];
             let r = match current.clone() {
                 Some(s) => Ok(s),
                 None => job
-                    .render(&store.plan, radius, spec_path, &store.renders)
-                    .inspect(|_| {
+                    .render(
+                        &store.plan,
+                        radius,
+                        spec_path,
+                        &store.renders,
+                        horizon.clone(),
+                    )
+                    .map(|(sidecar, map)| {
                         rendered.fetch_add(1, Ordering::Relaxed);
+                        horizon = map.or(horizon.take());
+                        sidecar
                     }),
             };
             progress(RunProgress::Image { name: &job.name });
-            r.map_err(|e| e.to_string())
-        });
+            out.push((i, r.map_err(|e| e.to_string())));
+        }
+        out
+    });
+    let mut sidecars: Vec<Option<Rendered>> = vec![None; jobs.len()];
+    for (i, r) in rendered_groups.into_iter().flatten() {
+        sidecars[i] = Some(r);
+    }
+    let sidecars: Vec<Rendered> = sidecars
+        .into_iter()
+        .map(|r| r.expect("every image is in one group"))
+        .collect();
     let render_seconds = t1.elapsed().as_secs_f64();
 
     progress(RunProgress::Stage("methods"));
@@ -524,4 +571,28 @@ pub(crate) fn finish_run(
     outcome.rows = rows.len();
     write_json(&out.join("run.json"), &outcome)?;
     Ok(outcome)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn images_are_grouped_by_model_in_first_order_and_bounded() {
+        let paths: Vec<PathBuf> = ["a", "b", "a", "c", "b", "a"]
+            .iter()
+            .map(PathBuf::from)
+            .collect();
+        let groups = same_model_groups(paths.iter().map(PathBuf::as_path));
+        assert_eq!(groups, vec![vec![0, 2, 5], vec![1, 4], vec![3]]);
+        // A model with more images than a group holds gets several groups.
+        let many = vec![PathBuf::from("m"); 2 * MAX_GROUP + 1];
+        let groups = same_model_groups(many.iter().map(PathBuf::as_path));
+        assert_eq!(
+            groups.iter().map(Vec::len).collect::<Vec<_>>(),
+            vec![MAX_GROUP, MAX_GROUP, 1]
+        );
+        assert_eq!(groups.concat(), (0..2 * MAX_GROUP + 1).collect::<Vec<_>>());
+        assert!(same_model_groups(std::iter::empty()).is_empty());
+    }
 }

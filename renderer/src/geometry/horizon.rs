@@ -53,6 +53,8 @@ pub struct HorizonMap {
     sin2_elevation: Vec<[f32; AZIMUTH_BINS]>,
     /// Per face, `Σ_b sin² e_b` (0: the face has no region).
     total: Vec<f32>,
+    /// [`HorizonMap::fingerprint_of`] the geometry it was built for.
+    fingerprint: u64,
 }
 
 /// One face's region, as the sampler reads it.
@@ -119,7 +121,30 @@ impl HorizonMap {
         HorizonMap {
             sin2_elevation,
             total,
+            fingerprint: Self::fingerprint_of(body, mesh),
         }
+    }
+
+    /// A fingerprint of everything the map is a function of: the mesh's vertices and faces
+    /// (bit for bit) and the body's ray offset. A map is reused for another render of a body
+    /// (another view, phase or sampling) only when the fingerprints agree, so that reusing
+    /// it gives the image a fresh build would ([`crate::world::World::reuse_horizon`]).
+    pub fn fingerprint_of(body: &Body, mesh: &TriMesh) -> u64 {
+        use std::hash::{Hash, Hasher};
+        // SipHash with fixed keys: the same value in every process.
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        body.ray_epsilon.to_bits().hash(&mut h);
+        mesh.vertices.len().hash(&mut h);
+        for v in &mesh.vertices {
+            [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()].hash(&mut h);
+        }
+        mesh.faces.hash(&mut h);
+        h.finish()
+    }
+
+    /// The fingerprint of the geometry the map was built for ([`HorizonMap::fingerprint_of`]).
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint
     }
 
     /// Face `face`'s region, `None` when its probes found nothing above the horizon.
@@ -300,5 +325,25 @@ mod tests {
         let map = HorizonMap::build(&body, &mesh);
         assert!((0..mesh.faces.len() as u32).any(|f| map.region(f).is_some()));
         assert!(map.mean_measure() > 0.0 && map.mean_measure() < 0.5);
+    }
+
+    #[test]
+    fn the_fingerprint_tells_geometries_of_one_topology_apart() {
+        // A morph of the shape cube has its base's faces: only the vertices tell them apart.
+        let mesh = TriMesh::icosphere(1.0, DVec3::ZERO, 2);
+        let body = Body::from_mesh(mesh.clone(), false);
+        let print = HorizonMap::fingerprint_of(&body, &mesh);
+        assert_eq!(print, HorizonMap::build(&body, &mesh).fingerprint());
+        assert_eq!(
+            print,
+            HorizonMap::fingerprint_of(&Body::from_mesh(mesh.clone(), false), &mesh.clone())
+        );
+        let mut moved = mesh.clone();
+        moved.vertices[7].x = f64::from_bits(moved.vertices[7].x.to_bits() + 1);
+        let moved_body = Body::from_mesh(moved.clone(), false);
+        assert_ne!(print, HorizonMap::fingerprint_of(&moved_body, &moved));
+        let mut rewound = mesh.clone();
+        rewound.faces[3].swap(1, 2);
+        assert_ne!(print, HorizonMap::fingerprint_of(&body, &rewound));
     }
 }
