@@ -249,10 +249,10 @@ impl World {
     /// [`HorizonMap::fingerprint_of`]): then the image is the one a fresh build gives, bit for
     /// bit. Returns whether the map was taken.
     pub fn reuse_horizon(&self, map: Arc<HorizonMap>) -> bool {
-        if self.horizon.get().is_some() || !self.uses_horizon() {
+        if self.horizon.get().is_some() {
             return false;
         }
-        let Shape::Mesh { mesh, .. } = &self.body.shape else {
+        let Some(mesh) = self.horizon_mesh() else {
             return false;
         };
         if map.fingerprint() != HorizonMap::fingerprint_of(&self.body, mesh) {
@@ -261,20 +261,23 @@ impl World {
         self.horizon.set(Some(map)).is_ok()
     }
 
-    /// Whether the render draws bounces toward the faces' horizons (and so needs the map).
-    fn uses_horizon(&self) -> bool {
-        matches!(self.body.shape, Shape::Mesh { .. })
-            && self.spec.render.max_bounces > 1
-            && self.spec.render.bounce_sampling == BounceSampling::Horizon
-    }
-
-    fn build_horizon(&self) -> Option<Arc<HorizonMap>> {
+    /// The mesh whose horizon map the render needs: a mesh body drawing bounces toward the
+    /// faces' horizons; `None` when no map is used.
+    fn horizon_mesh(&self) -> Option<&TriMesh> {
         match &self.body.shape {
-            Shape::Mesh { mesh, .. } if self.uses_horizon() => {
-                Some(Arc::new(HorizonMap::build(&self.body, mesh)))
+            Shape::Mesh { mesh, .. }
+                if self.spec.render.max_bounces > 1
+                    && self.spec.render.bounce_sampling == BounceSampling::Horizon =>
+            {
+                Some(mesh)
             }
             _ => None,
         }
+    }
+
+    fn build_horizon(&self) -> Option<Arc<HorizonMap>> {
+        self.horizon_mesh()
+            .map(|mesh| Arc::new(HorizonMap::build(&self.body, mesh)))
     }
 
     /// Sun direction in the integrator's precision.
