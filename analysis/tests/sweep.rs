@@ -50,7 +50,14 @@ fn csv_rows(path: &Path) -> Vec<Vec<String>> {
 #[test]
 fn every_shipped_sweep_runs_in_its_quick_form() {
     let names = shipped();
-    for need in ["phase", "read-noise", "dark-current", "blur", "brdf"] {
+    for need in [
+        "phase",
+        "read-noise",
+        "dark-current",
+        "blur",
+        "brdf",
+        "rendering",
+    ] {
         assert!(
             names.iter().any(|n| n == need),
             "scenes/sweeps/{need}.toml missing"
@@ -103,7 +110,13 @@ fn every_shipped_sweep_runs_in_its_quick_form() {
         );
         let usable = csv_rows(&out.join("usable.csv"));
         assert_eq!(usable.len(), spec.methods.run.len() * 2, "{name}");
-        for f in ["report.md", "report.html", "timings.csv", "results.json"] {
+        for f in [
+            "report.md",
+            "report.html",
+            "timings.csv",
+            "results.json",
+            "sweep_shift.csv",
+        ] {
             assert!(out.join(f).is_file(), "{name}: {f}");
         }
         let key = serde_json::to_value(sweep.parameter).unwrap();

@@ -52,6 +52,10 @@ fn sampling_line(plan: &RenderPlan) -> String {
     format!("{samples}, {} lit path vertices{bounces}", plan.max_bounces)
 }
 
+fn px3(x: Option<f64>) -> String {
+    x.map_or("–".into(), |x| format!("{x:.3}"))
+}
+
 fn px(x: Option<f64>) -> String {
     x.map_or("–".into(), |x| format!("{x:.2}"))
 }
@@ -709,7 +713,7 @@ fn unit(p: Parameter) -> &'static str {
         Parameter::GaussianSigmaPx | Parameter::DefocusRadiusPx | Parameter::MotionLengthPx => {
             " px"
         }
-        Parameter::Brdf => "",
+        Parameter::Brdf | Parameter::Rendering => "",
     }
 }
 
@@ -854,6 +858,47 @@ fn sweep_document(res: &SweepResults, figures: &[PathBuf]) -> Vec<Block> {
         })
         .collect();
     doc.push(Block::Table(head, rows));
+    if labels.len() > 1 {
+        doc.push(Block::Heading(
+            2,
+            format!(
+                "How far each value moves the estimates from those at {}{}, image by image \
+                 (px: median |ΔCEE| / largest |ΔCEE| / largest distance between the estimates)",
+                labels[0],
+                unit(p)
+            ),
+        ));
+        let mut head = vec!["method".to_string()];
+        head.extend(labels[1..].iter().map(|l| format!("{l}{}", unit(p))));
+        let rows: Vec<Vec<String>> = res
+            .methods
+            .iter()
+            .map(|m| {
+                let mut r = vec![short(m)];
+                for l in &labels[1..] {
+                    let cell = res
+                        .shifts
+                        .iter()
+                        .find(|s| &s.method == m && s.value_label == *l);
+                    r.push(cell.map_or("–".into(), |s| {
+                        format!(
+                            "{} / {} / {}{}",
+                            px3(s.median_cee_change_px),
+                            px3(s.max_cee_change_px),
+                            px3(s.max_move_px),
+                            if s.refusals_changed > 0 {
+                                format!(", {} refusals changed", s.refusals_changed)
+                            } else {
+                                String::new()
+                            }
+                        )
+                    }));
+                }
+                r
+            })
+            .collect();
+        doc.push(Block::Table(head, rows));
+    }
     for f in figures
         .iter()
         .filter(|f| f.extension().is_some_and(|e| e == "png"))

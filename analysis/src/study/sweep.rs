@@ -5,9 +5,11 @@
 //! ```toml
 //! [sweep]
 //! parameter = "phase_deg"     # or read_noise_e, dark_current_e, gaussian_sigma_px,
-//!                             # defocus_radius_px, motion_length_px, brdf
+//!                             # defocus_radius_px, motion_length_px, brdf, rendering
 //! values = [0, 10, 20, 30]    # numbers; for brdf, inline tables as in [render] brdf:
-//!                             # [{ model = "lambert", albedo = 0.8 }, …]
+//!                             # [{ model = "lambert", albedo = 0.8 }, …]; for rendering,
+//!                             # inline tables of [render]'s sampling keys (spp, max_bounces,
+//!                             # target, bounce_sampling): [{ spp = 64 }, { spp = 16 }]
 //! azimuths_deg = [0, 120, 240]   # phase only: each value at each Sun azimuth
 //! models = ["1-5-5", "9-5-5"]    # or layers = [1, 5, 9]; neither: every model
 //! usable_rel = 0.01           # a method is usable where 90 % of its CEEs are below this
@@ -26,6 +28,9 @@
 //! - `sweep_summary.csv`: per swept value, method and layer (and `all`), over models, views and
 //!   azimuths: images, estimates, refusals, median CEE in px and as a fraction of the apparent
 //!   (bounding) radius, its 10th and 90th percentiles and maximum, and whether it is usable;
+//! - `sweep_shift.csv`: per value and method, how far the estimates moved from the first
+//!   value's, image by image: median and largest change of the CEE and distance between the
+//!   two estimates, px, and the images refused at one value only;
 //! - `usable.csv`: per method and layer, the last value at which the method is usable and the
 //!   first at which it is not (values in the spec's order);
 //! - `timings.csv`, `plots/sweep_<parameter>.png/svg` (CEE against the swept value per method,
@@ -36,6 +41,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use renderer::brdf::BrdfSpec;
+use renderer::scene::BounceSampling;
 use serde::{Deserialize, Serialize};
 
 use super::cube::spec::Coord;
@@ -70,6 +76,52 @@ pub enum Parameter {
     MotionLengthPx,
     /// The reflectance model.
     Brdf,
+    /// How the images are sampled: samples per pixel, bounces, adaptive target, bounce
+    /// sampling ([`RenderingChoice`]).
+    Rendering,
+}
+
+/// A value of a `rendering` sweep: the `[render]` sampling keys it sets (the others keep the
+/// study's values).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderingChoice {
+    /// `render.spp`.
+    pub spp: Option<u32>,
+    /// `render.max_bounces`.
+    pub max_bounces: Option<u32>,
+    /// `render.target`.
+    pub target: Option<f64>,
+    /// `render.bounce_sampling`.
+    pub bounce_sampling: Option<BounceSampling>,
+}
+
+impl RenderingChoice {
+    /// Sets the choice's keys in `plan`; returns a label: the samples per pixel (always), then
+    /// the other keys the choice sets (`16 spp, 1 lit vertex`).
+    fn apply(&self, plan: &mut RenderPlan) -> String {
+        let mut label = Vec::new();
+        if let Some(spp) = self.spp {
+            plan.spp = spp;
+        }
+        label.push(format!("{} spp", plan.spp));
+        if let Some(t) = self.target {
+            plan.target = Some(t);
+            label.push(format!("target {t}"));
+        }
+        if let Some(b) = self.max_bounces {
+            plan.max_bounces = b;
+            label.push(match b {
+                1 => "direct light".to_string(),
+                _ => format!("{b} lit vertices"),
+            });
+        }
+        if let Some(b) = self.bounce_sampling {
+            plan.bounce_sampling = b;
+            label.push(format!("{} bounces", b.name()));
+        }
+        label.join(", ")
+    }
 }
 
 impl Parameter {
@@ -83,6 +135,7 @@ impl Parameter {
             Parameter::DefocusRadiusPx => "defocus_radius_px",
             Parameter::MotionLengthPx => "motion_length_px",
             Parameter::Brdf => "brdf",
+            Parameter::Rendering => "rendering",
         }
     }
 
@@ -96,12 +149,13 @@ impl Parameter {
             Parameter::DefocusRadiusPx => "defocus radius (px)",
             Parameter::MotionLengthPx => "motion smear (px)",
             Parameter::Brdf => "reflectance model",
+            Parameter::Rendering => "rendering",
         }
     }
 
-    /// Whether the values are names (BRDFs) rather than numbers.
+    /// Whether the values are names (BRDFs, renderings) rather than numbers.
     pub fn categorical(self) -> bool {
-        self == Parameter::Brdf
+        matches!(self, Parameter::Brdf | Parameter::Rendering)
     }
 }
 
@@ -231,7 +285,19 @@ impl SweepSpec {
         for (k, v) in values.iter().enumerate() {
             let at = format!("{key}[{k}]");
             let mut plan = base.clone();
-            let (value, label) = if self.parameter.categorical() {
+            let (value, label) = if self.parameter == Parameter::Rendering {
+                let choice: RenderingChoice =
+                    v.clone().try_into().map_err(|e: toml::de::Error| {
+                        (
+                            at.clone(),
+                            format!(
+                                "not a rendering table (e.g. {{ spp = 16, max_bounces = 1 }}): {}",
+                                e.message()
+                            ),
+                        )
+                    })?;
+                (k as f64, choice.apply(&mut plan))
+            } else if self.parameter.categorical() {
                 let brdf: BrdfSpec = v.clone().try_into().map_err(|e: toml::de::Error| {
                     (
                         at.clone(),
@@ -256,7 +322,7 @@ impl SweepSpec {
                     Parameter::GaussianSigmaPx => &mut plan.gaussian_sigma_px,
                     Parameter::DefocusRadiusPx => &mut plan.defocus_radius_px,
                     Parameter::MotionLengthPx => &mut plan.motion_length_px,
-                    Parameter::Brdf => unreachable!("categorical"),
+                    Parameter::Brdf | Parameter::Rendering => unreachable!("categorical"),
                 };
                 *slot = x;
                 (x, format!("{x}"))
@@ -385,6 +451,8 @@ pub struct SweepResults<'a> {
     pub summary: &'a [SummaryRow],
     /// Usability per method and layer.
     pub usable: &'a [Usability],
+    /// How far each value moves the estimates from the first value's.
+    pub shifts: &'a [ShiftRow],
     /// The methods, in order.
     pub methods: &'a [String],
     /// The models' layers, ascending.
@@ -428,6 +496,93 @@ pub struct SummaryRow {
     pub max_rel: Option<f64>,
     /// Whether 90 % of the images give a CEE within `usable_rel` of the radius.
     pub usable: bool,
+}
+
+/// One line of `sweep_shift.csv`: how far one value moves one method's estimates from those
+/// at the sweep's first value, image by image (the same model, view and azimuth).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ShiftRow {
+    /// The value's position on the axis.
+    pub value: f64,
+    /// The value as text.
+    pub value_label: String,
+    /// The method.
+    pub method: String,
+    /// Images estimated at both values.
+    pub images: usize,
+    /// Images estimated at one value and refused at the other.
+    pub refusals_changed: usize,
+    /// Median `|CEE − CEE(first value)|`, px.
+    pub median_cee_change_px: Option<f64>,
+    /// Largest `|CEE − CEE(first value)|`, px.
+    pub max_cee_change_px: Option<f64>,
+    /// Median distance between the two estimates, px.
+    pub median_move_px: Option<f64>,
+    /// Largest distance between the two estimates, px.
+    pub max_move_px: Option<f64>,
+}
+
+/// Per value (in order) and method, how far the estimates moved from the first value's
+/// ([`ShiftRow`]): what a setting changes image by image, which medians over images hide
+/// (a sampling sweep's question: is the study's sampling converged?).
+pub fn shifts(rows: &[SweepRow], points: &[SweepPoint], methods: &[String]) -> Vec<ShiftRow> {
+    let Some(first) = points.first().map(|p| p.label.as_str()) else {
+        return Vec::new();
+    };
+    let mut labels: Vec<(&str, f64)> = Vec::new();
+    for p in points {
+        if !labels.iter().any(|(l, _)| *l == p.label) {
+            labels.push((&p.label, p.value));
+        }
+    }
+    let key = |r: &SweepRow| (r.row.coords, r.row.view, r.azimuth_deg.to_bits());
+    let base: std::collections::HashMap<_, &SweepRow> = rows
+        .iter()
+        .filter(|r| r.value_label == first)
+        .map(|r| ((key(r), r.row.method.as_str()), r))
+        .collect();
+    let mut out = Vec::new();
+    for &(label, value) in &labels {
+        for m in methods {
+            let (mut cee, mut moves, mut images, mut refusals_changed) =
+                (Vec::new(), Vec::new(), 0, 0);
+            for r in rows
+                .iter()
+                .filter(|r| r.value_label == label && &r.row.method == m)
+            {
+                let Some(base) = base.get(&(key(r), m.as_str())) else {
+                    continue;
+                };
+                match (r.row.cee_px, base.row.cee_px) {
+                    (Some(a), Some(b)) => {
+                        images += 1;
+                        cee.push((a - b).abs());
+                        if let (Some(u), Some(v), Some(u0), Some(v0)) =
+                            (r.row.u, r.row.v, base.row.u, base.row.v)
+                        {
+                            moves.push((u - u0).hypot(v - v0));
+                        }
+                    }
+                    (None, None) => {}
+                    _ => refusals_changed += 1,
+                }
+            }
+            cee.sort_by(f64::total_cmp);
+            moves.sort_by(f64::total_cmp);
+            out.push(ShiftRow {
+                value,
+                value_label: label.to_string(),
+                method: m.clone(),
+                images,
+                refusals_changed,
+                median_cee_change_px: quantile(&cee, 0.5),
+                max_cee_change_px: cee.last().copied(),
+                median_move_px: quantile(&moves, 0.5),
+                max_move_px: moves.last().copied(),
+            });
+        }
+    }
+    out
 }
 
 /// Where a method stops being usable, for one layer (or all).
@@ -570,7 +725,8 @@ fn layer_name(layer: Option<u8>) -> String {
     layer.map_or("all".into(), |l| l.to_string())
 }
 
-/// Writes `results.csv/json`, `timings.csv`, `sweep_summary.csv` and `usable.csv` into `out`.
+/// Writes `results.csv/json`, `timings.csv`, `sweep_summary.csv`, `sweep_shift.csv` and
+/// `usable.csv` into `out`.
 fn write_tables(out: &Path, res: &SweepResults) -> Result<()> {
     let mut csv = format!("parameter,value,value_label,azimuth_deg,{CSV_HEADER}\n");
     let mut timings = String::from("parameter,value_label,azimuth_deg,model,view,method,seconds\n");
@@ -625,6 +781,27 @@ fn write_tables(out: &Path, res: &SweepResults) -> Result<()> {
         );
     }
     write_text(&out.join("sweep_summary.csv"), &csv)?;
+    let mut csv = String::from(
+        "parameter,value,value_label,method,images,refusals_changed,median_cee_change_px,\
+         max_cee_change_px,median_move_px,max_move_px\n",
+    );
+    for s in res.shifts {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            res.sweep.parameter.key(),
+            s.value,
+            csv_field(&s.value_label),
+            s.method,
+            s.images,
+            s.refusals_changed,
+            num(s.median_cee_change_px),
+            num(s.max_cee_change_px),
+            num(s.median_move_px),
+            num(s.max_move_px)
+        );
+    }
+    write_text(&out.join("sweep_shift.csv"), &csv)?;
     let mut csv =
         String::from("parameter,method,layer,usable_rel,last_usable,first_unusable,usable_at\n");
     for u in res.usable {
@@ -824,6 +1001,7 @@ pub(crate) fn finish_sweep(
     layers.dedup();
     let summary = summarise(&rows, &points, &methods, &layers, sweep.usable_rel);
     let usable = usability(&summary, &methods, &layers);
+    let shifts = shifts(&rows, &points, &methods);
     let mut res = SweepResults {
         spec,
         sweep,
@@ -831,6 +1009,7 @@ pub(crate) fn finish_sweep(
         rows: &rows,
         summary: &summary,
         usable: &usable,
+        shifts: &shifts,
         methods: &methods,
         layers: &layers,
         views,
@@ -904,6 +1083,37 @@ mod tests {
         assert_eq!(pts[1].plan.brdf, BrdfSpec::Mcewen { albedo: 0.8 });
         let layer1 = sw.models(&b, false).unwrap().unwrap();
         assert!(!layer1.is_empty() && layer1.iter().all(|c| c[0] == 1));
+
+        let r = spec_with(
+            "parameter = \"rendering\"\nvalues = [{}, { spp = 16, max_bounces = 1 }, \
+             { target = 0.02, bounce_sampling = \"brdf\" }]\n",
+        )
+        .unwrap();
+        let sw = r.sweep.as_ref().unwrap();
+        let pts = sw.points(&r.render, false).unwrap();
+        let labels: Vec<&str> = pts.iter().map(|p| p.label.as_str()).collect();
+        assert_eq!(
+            labels,
+            [
+                "64 spp",
+                "16 spp, direct light",
+                "64 spp, target 0.02, brdf bounces"
+            ]
+        );
+        assert_eq!(pts[0].plan, r.render);
+        assert_eq!((pts[1].plan.spp, pts[1].plan.max_bounces), (16, 1));
+        assert_eq!(
+            RenderPlan {
+                spp: r.render.spp,
+                max_bounces: r.render.max_bounces,
+                ..pts[1].plan.clone()
+            },
+            r.render
+        );
+        assert_eq!(
+            (pts[2].plan.target, pts[2].plan.bounce_sampling),
+            (Some(0.02), BounceSampling::Brdf)
+        );
     }
 
     #[test]
@@ -934,6 +1144,26 @@ mod tests {
             (
                 "parameter = \"gaussian_sigma_px\"\nvalues = [-1]\n",
                 "render.gaussian_sigma_px",
+            ),
+            (
+                "parameter = \"rendering\"\nvalues = [{ bounce_sampling = \"guided\" }]\n",
+                "sweep.values[0]",
+            ),
+            (
+                "parameter = \"rendering\"\nvalues = [{ sp = 16 }]\n",
+                "sweep.values[0]",
+            ),
+            (
+                "parameter = \"rendering\"\nvalues = [{ spp = 0 }]\n",
+                "render.spp",
+            ),
+            (
+                "parameter = \"rendering\"\nvalues = [{ max_bounces = 0 }]\n",
+                "render.max_bounces",
+            ),
+            (
+                "parameter = \"rendering\"\nvalues = [{}, { spp = 64 }]\n",
+                "listed twice",
             ),
             (
                 "parameter = \"phase_deg\"\nvalues = [0]\nlayers = [12]\n",
@@ -988,5 +1218,34 @@ mod tests {
         assert_eq!(u[0].first_unusable.as_deref(), Some("10"));
         assert_eq!(u[0].verdict("°"), "usable up to 0°, not from 10°");
         assert_eq!(quantile(&[1.0, 2.0, 3.0, 4.0], 0.5), Some(2.5));
+
+        // Shifts from the first value, image by image: a second image (view y) at 0 and 10 only.
+        let mut rows = rows;
+        let mut y = |label: &str, value: f64, cee: Option<f64>| {
+            let mut r = mk(label, value, cee);
+            r.row.view = View::Y;
+            rows.push(r);
+        };
+        y("0", 0.0, Some(2.0));
+        y("10", 10.0, Some(2.5));
+        let shift = shifts(&rows, &points, &methods);
+        assert_eq!(shift.len(), 3);
+        assert_eq!(
+            (
+                shift[0].images,
+                shift[0].max_cee_change_px,
+                shift[0].max_move_px
+            ),
+            (2, Some(0.0), Some(0.0))
+        );
+        // At 10: |5 − 1| on x and |2.5 − 2| on y (the fixture's estimate moves along u by the
+        // CEE's change).
+        assert_eq!(shift[1].images, 2);
+        assert_eq!(shift[1].median_cee_change_px, Some(2.25));
+        assert_eq!(shift[1].max_cee_change_px, Some(4.0));
+        assert_eq!(shift[1].max_move_px, Some(4.0));
+        // At 20 the x image is refused and there is no y image.
+        assert_eq!((shift[2].images, shift[2].refusals_changed), (0, 1));
+        assert_eq!(shift[2].median_cee_change_px, None);
     }
 }
