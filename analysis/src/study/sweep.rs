@@ -98,7 +98,7 @@ pub struct RenderingChoice {
 
 impl RenderingChoice {
     /// Sets the choice's keys in `plan`; returns a label: the samples per pixel (always), then
-    /// the other keys the choice sets (`16 spp, 1 lit vertex`).
+    /// the other keys the choice sets (`16 spp, direct light`).
     fn apply(&self, plan: &mut RenderPlan) -> String {
         let mut label = Vec::new();
         if let Some(spp) = self.spp {
