@@ -742,12 +742,10 @@ fn sweep_document(res: &SweepResults, figures: &[PathBuf]) -> Vec<Block> {
     if !res.spec.study.description.is_empty() {
         doc.push(Block::Para(res.spec.study.description.clone()));
     }
-    let mut labels: Vec<&str> = Vec::new();
-    for pt in res.points {
-        if !labels.contains(&pt.label.as_str()) {
-            labels.push(&pt.label);
-        }
-    }
+    let labels: Vec<&str> = super::sweep::distinct_values(res.points)
+        .into_iter()
+        .map(|(label, _)| label)
+        .collect();
     let mut azimuths: Vec<String> = Vec::new();
     for pt in res.points {
         let a = format!("{}", pt.azimuth_deg);

@@ -522,6 +522,18 @@ pub struct ShiftRow {
     pub max_move_px: Option<f64>,
 }
 
+/// The sweep's values, each once (a value has one point per Sun azimuth), in order: label and
+/// position on the axis.
+pub(crate) fn distinct_values(points: &[SweepPoint]) -> Vec<(&str, f64)> {
+    let mut values: Vec<(&str, f64)> = Vec::new();
+    for p in points {
+        if !values.iter().any(|(l, _)| *l == p.label) {
+            values.push((&p.label, p.value));
+        }
+    }
+    values
+}
+
 /// Per value (in order) and method, how far the estimates moved from the first value's
 /// ([`ShiftRow`]): what a setting changes image by image, which medians over images hide
 /// (a sampling sweep's question: is the study's sampling converged?).
@@ -529,12 +541,7 @@ pub fn shifts(rows: &[SweepRow], points: &[SweepPoint], methods: &[String]) -> V
     let Some(first) = points.first().map(|p| p.label.as_str()) else {
         return Vec::new();
     };
-    let mut labels: Vec<(&str, f64)> = Vec::new();
-    for p in points {
-        if !labels.iter().any(|(l, _)| *l == p.label) {
-            labels.push((&p.label, p.value));
-        }
-    }
+    let labels = distinct_values(points);
     let key = |r: &SweepRow| (r.row.coords, r.row.view, r.azimuth_deg.to_bits());
     let base: std::collections::HashMap<_, &SweepRow> = rows
         .iter()
@@ -643,12 +650,7 @@ pub fn summarise(
     layers: &[u8],
     usable_rel: f64,
 ) -> Vec<SummaryRow> {
-    let mut labels: Vec<(&str, f64)> = Vec::new();
-    for p in points {
-        if !labels.iter().any(|(l, _)| *l == p.label) {
-            labels.push((&p.label, p.value));
-        }
-    }
+    let labels = distinct_values(points);
     let groups: Vec<Option<u8>> = layers.iter().map(|&l| Some(l)).chain([None]).collect();
     let mut out = Vec::new();
     for &(label, value) in &labels {
