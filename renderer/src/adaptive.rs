@@ -24,6 +24,28 @@
 //!    pixel whose samples all missed an edge its neighbour sees (a limb crossing 2 % of it, say)
 //!    has no variance to show, and letting it stop would bias the image's flux at the limb.
 //!
+//! With `render.centroid_target_px` (alone or beside `render.target`) the passes are the same,
+//! but the samples go where the image's centroids need them ([`CentroidPlan`]). A pixel's
+//! noise moves the centre of brightness `(ū, v̄) = Σ xᵢ(uᵢ, vᵢ) / F` by its distance from it:
+//! with `aᵢ = |(uᵢ − ū, vᵢ − v̄)| sᵢ / F`, the CoB's (distance) variance is `Σ aᵢ²/nᵢ`, and the
+//! fewest samples that bring it to `T²` (`T` the target, pixels) are, by a Lagrange multiplier,
+//!
+//!    ```text
+//!    nᵢ = λ aᵢ,   λ = Σⱼ aⱼ / T²;
+//!    ```
+//!
+//! likewise for the intensity-weighted centroid `Σ xᵢ²(uᵢ, vᵢ) / W`, `W = Σ xᵢ²`, whose
+//! sensitivity to a pixel is `2xᵢ(uᵢ − ū_w) / W`. After the first pass each pixel's `aᵢ` is
+//! fixed, its `sᵢ` and `xᵢ` taken from its eight neighbours' samples, not its own; after every
+//! pass one `λ` per centroid is found at which the current estimates' variance, each pixel at
+//! `max(nᵢ, min(λaᵢ, spp))`, is `T²`, and a pixel below the larger of its two counts takes part
+//! in the next pass. A pixel's count thus depends on its own samples only through two
+//! image-wide sums, and stopping does not favour pixels whose samples happened to look quiet
+//! (with its own `s²`, Bennu's flux came out 2.4e-3 low and its CoB 0.04 px off; with the
+//! neighbours' `s²` re-read after every pass, a rare bright sample raised its neighbours'
+//! counts and through them its own: flux 1e-4 low in every run). Pixels near the centroids,
+//! whose noise moves them least, keep their first samples.
+//!
 //! A pixel's samples continue one Owen-scrambled Sobol sequence from pass to pass
 //! ([`crate::sampling::PixelSampler`]), so the samples of a pixel after any pass
 //! are as well stratified as one pattern of that size (independent patterns per pass measured
@@ -34,7 +56,8 @@
 //! same sequences.
 //!
 //! The [`SamplingReport`] summarises what was spent and the estimated error of the image's
-//! flux and centre of brightness, `σ_F = √(Σσᵢ²)` and `σ_u = √(Σ(uᵢ − ū)²σᵢ²) / F` (likewise
+//! flux and centroids, `σ_F = √(Σσᵢ²)`, `σ_u = √(Σ(uᵢ − ū)²σᵢ²) / F` for the centre of
+//! brightness and `√(Σ(2xᵢ(uᵢ − ū_w))²σᵢ²) / W` for the intensity-weighted centroid (likewise
 //! `v`), from the per-pixel variances of the mean `σᵢ² = s²/n`.
 
 use serde::{Deserialize, Serialize};
@@ -79,15 +102,23 @@ impl PixelEstimate {
         }
     }
 
+    /// The sample variance `s²` (0 with fewer than two samples).
+    #[inline]
+    pub fn sample_variance(&self) -> f64 {
+        if self.n < 2 {
+            return 0.0;
+        }
+        let n = self.n as f64;
+        ((self.sum_sq - self.sum * self.sum / n) / (n - 1.0)).max(0.0)
+    }
+
     /// The estimated variance of the mean, `s²/n` (0 with fewer than two samples).
     #[inline]
     pub fn variance_of_mean(&self) -> f64 {
         if self.n < 2 {
             return 0.0;
         }
-        let n = self.n as f64;
-        let s2 = ((self.sum_sq - self.sum * self.sum / n) / (n - 1.0)).max(0.0);
-        s2 / n
+        self.sample_variance() / self.n as f64
     }
 
     /// The estimated relative standard error of the mean against `max(mean, floor)`.
@@ -101,10 +132,10 @@ impl PixelEstimate {
     }
 }
 
-/// The samples of each pass of a render: one pass of `spp` without a target; with one,
+/// The samples of each pass of a render: one pass of `spp` unless `adaptive`; else
 /// [`FIRST_PASS`] and then doublings of the running total up to `spp`.
-pub fn pass_sizes(spp: u32, target: Option<f64>) -> Vec<u32> {
-    if target.is_none() || spp <= FIRST_PASS {
+pub fn pass_sizes(spp: u32, adaptive: bool) -> Vec<u32> {
+    if !adaptive || spp <= FIRST_PASS {
         return vec![spp];
     }
     let mut sizes = vec![FIRST_PASS];
@@ -133,19 +164,42 @@ pub fn reference_radiance(pixels: &[PixelEstimate]) -> f64 {
     *value
 }
 
-/// Which pixels of a `width`-wide image take part in the next pass: those whose relative error
-/// exceeds `target`, and their eight neighbours, if below `spp` samples.
+/// What an adaptive render aims at: either goal, or both (a pixel then takes part in a pass
+/// when either asks for it).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Goals {
+    /// `render.target`: each pixel's relative standard error, against `floor`.
+    pub relative_error: Option<f64>,
+    /// `render.centroid_target_px`: the standard error of the image's centroids, pixels.
+    pub centroid_px: Option<f64>,
+    /// The relative error's floor, `FLOOR_FRACTION · L_ref` (set after the first pass).
+    pub floor: f64,
+}
+
+impl Goals {
+    /// Whether the render is adaptive at all.
+    pub fn any(&self) -> bool {
+        self.relative_error.is_some() || self.centroid_px.is_some()
+    }
+}
+
+/// Which pixels of a `width`-wide image take part in the next pass, if below `spp` samples:
+/// those above the relative-error goal and their eight neighbours, and those below their
+/// count in `centroid_counts` ([`CentroidPlan::counts`], for the centroid goal).
 pub fn pixels_to_refine(
     pixels: &[PixelEstimate],
     width: usize,
     spp: u32,
-    target: f64,
-    floor: f64,
+    goals: &Goals,
+    centroid_counts: Option<&[f64]>,
 ) -> Vec<bool> {
-    let noisy: Vec<bool> = pixels
-        .iter()
-        .map(|p| p.n < spp && p.relative_error(floor) > target)
-        .collect();
+    let noisy: Vec<bool> = match goals.relative_error {
+        Some(target) => pixels
+            .iter()
+            .map(|p| p.n < spp && p.relative_error(goals.floor) > target)
+            .collect(),
+        None => vec![false; pixels.len()],
+    };
     if width == 0 {
         return noisy;
     }
@@ -163,14 +217,179 @@ pub fn pixels_to_refine(
             });
         }
     }
+    if let Some(counts) = centroid_counts {
+        for ((flag, p), &want) in refine.iter_mut().zip(pixels).zip(counts) {
+            *flag |= p.n < spp && (p.n as f64) < want;
+        }
+    }
     refine
+}
+
+/// The image's flux, centre of brightness and intensity-weighted centroid from the pixels'
+/// means (pixel centres at `i + 0.5`); `None` for a black image.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Centroids {
+    flux: f64,
+    cob: [f64; 2],
+    /// `W = Σ xᵢ²`.
+    weight: f64,
+    iwc: [f64; 2],
+}
+
+impl Centroids {
+    fn of(pixels: &[PixelEstimate], width: usize) -> Option<Centroids> {
+        let (mut flux, mut weight) = (0.0, 0.0);
+        let (mut cob, mut iwc) = ([0.0; 2], [0.0; 2]);
+        for (k, p) in pixels.iter().enumerate() {
+            let m = p.mean();
+            let (u, v) = pixel_centre(k, width);
+            flux += m;
+            weight += m * m;
+            cob = [cob[0] + m * u, cob[1] + m * v];
+            iwc = [iwc[0] + m * m * u, iwc[1] + m * m * v];
+        }
+        (flux > 0.0 && weight > 0.0).then(|| Centroids {
+            flux,
+            cob: [cob[0] / flux, cob[1] / flux],
+            weight,
+            iwc: [iwc[0] / weight, iwc[1] / weight],
+        })
+    }
+
+    /// Pixel `k`'s sensitivities per unit of its mean: of the centre of brightness,
+    /// `(u − ū, v − v̄) / F`, and of the intensity-weighted centroid, `2x(u − ū_w, v − v̄_w) / W`.
+    fn sensitivities(&self, k: usize, width: usize, mean: f64) -> ([f64; 2], [f64; 2]) {
+        let (u, v) = pixel_centre(k, width);
+        let iwc_scale = 2.0 * mean / self.weight;
+        (
+            [(u - self.cob[0]) / self.flux, (v - self.cob[1]) / self.flux],
+            [(u - self.iwc[0]) * iwc_scale, (v - self.iwc[1]) * iwc_scale],
+        )
+    }
+}
+
+/// Pixel `k`'s centre `(u, v)` in a `width`-wide image.
+fn pixel_centre(k: usize, width: usize) -> (f64, f64) {
+    ((k % width) as f64 + 0.5, (k / width) as f64 + 0.5)
+}
+
+/// The centroid goal's plan (module doc): per pixel, how strongly its noise moves each
+/// centroid, `aᵢ = |∂centroid/∂xᵢ| · sᵢ`, from the first pass's estimates of its eight
+/// neighbours; the counts wanted after a pass are `λ·aᵢ` with one scale `λ` per centroid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CentroidPlan {
+    /// Per pixel, `aᵢ` for the centre of brightness and for the intensity-weighted centroid.
+    shares: Vec<[f64; 2]>,
+    target_px: f64,
+}
+
+impl CentroidPlan {
+    /// The plan of a `width`-wide image from the first pass's estimates `pilot`.
+    pub fn new(pilot: &[PixelEstimate], width: usize, target_px: f64) -> CentroidPlan {
+        let Some(c) = Centroids::of(pilot, width).filter(|_| width > 0) else {
+            return CentroidPlan {
+                shares: vec![[0.0; 2]; pilot.len()],
+                target_px,
+            };
+        };
+        let height = pilot.len() / width;
+        let shares = (0..pilot.len())
+            .map(|k| {
+                let (col, row) = (k % width, k / width);
+                let (mut s2, mut m, mut count) = (0.0, 0.0, 0u32);
+                for r in row.saturating_sub(1)..=(row + 1).min(height - 1) {
+                    for c in col.saturating_sub(1)..=(col + 1).min(width - 1) {
+                        if (r, c) != (row, col) {
+                            let q = &pilot[r * width + c];
+                            s2 += q.sample_variance();
+                            m += q.mean();
+                            count += 1;
+                        }
+                    }
+                }
+                let count = count.max(1) as f64;
+                let (s, mean) = ((s2 / count).sqrt(), m / count);
+                let ([cu, cv], [iu, iv]) = c.sensitivities(k, width, mean);
+                [cu.hypot(cv) * s, iu.hypot(iv) * s]
+            })
+            .collect();
+        CentroidPlan { shares, target_px }
+    }
+
+    /// The samples each pixel should have, from the current estimates `pixels`: per centroid,
+    /// the least scale `λ` at which the estimated variance `Σ cᵢ / max(nᵢ, min(λaᵢ, spp))`
+    /// (`cᵢ`: the pixel's current per-sample share, its own `s²` times the squared
+    /// sensitivity) reaches `T²`, found by bisection; the larger of the two centroids'
+    /// `min(λaᵢ, spp)`. A pixel's own samples enter only through these image-wide sums. When the
+    /// target cannot be reached under `spp`, every pixel with a share is asked for `spp`.
+    pub fn counts(&self, pixels: &[PixelEstimate], width: usize, spp: u32) -> Vec<f64> {
+        let mut counts = vec![0.0; pixels.len()];
+        let Some(c) = Centroids::of(pixels, width).filter(|_| width > 0) else {
+            return counts;
+        };
+        let spp = spp as f64;
+        let t2 = self.target_px * self.target_px;
+        for estimator in 0..2 {
+            // (aᵢ, cᵢ, nᵢ) of the pixels that have a share or a variance.
+            let terms: Vec<(f64, f64, f64)> = pixels
+                .iter()
+                .enumerate()
+                .filter_map(|(k, p)| {
+                    let sens = c.sensitivities(k, width, p.mean());
+                    let [du, dv] = if estimator == 0 { sens.0 } else { sens.1 };
+                    let share = self.shares[k][estimator];
+                    let c_i = (du * du + dv * dv) * p.sample_variance();
+                    (share > 0.0 || c_i > 0.0).then_some((share, c_i, p.n.max(1) as f64))
+                })
+                .collect();
+            let variance = |lambda: f64| -> f64 {
+                terms
+                    .iter()
+                    .map(|&(a, c_i, n)| c_i / n.max((lambda * a).min(spp)))
+                    .sum()
+            };
+            if variance(0.0) <= t2 {
+                continue;
+            }
+            let smallest = terms
+                .iter()
+                .map(|t| t.0)
+                .filter(|&a| a > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            if !smallest.is_finite() {
+                continue;
+            }
+            // At `hi` every pixel with a share is at the ceiling.
+            let (mut lo, mut hi) = (0.0, spp / smallest);
+            if variance(hi) > t2 {
+                lo = hi;
+            } else {
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if variance(mid) > t2 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+            }
+            let lambda = hi.max(lo);
+            for (count, share) in counts.iter_mut().zip(&self.shares) {
+                *count = count.max((lambda * share[estimator]).min(spp));
+            }
+        }
+        counts
+    }
 }
 
 /// What an adaptive (or plain) render spent and how accurate it estimates itself to be.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SamplingReport {
-    /// The target relative error per pixel, if adaptive.
+    /// The target relative error per pixel (`render.target`), if any.
     pub target: Option<f64>,
+    /// The target standard error of the centroids, pixels (`render.centroid_target_px`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centroid_target_px: Option<f64>,
     /// The samples-per-pixel ceiling (`render.spp`).
     pub spp_max: u32,
     /// Passes run.
@@ -189,6 +408,9 @@ pub struct SamplingReport {
     pub flux_relative_error: f64,
     /// Estimated standard error of the centre of brightness, pixels, `[u, v]`.
     pub cob_error_px: [f64; 2],
+    /// Estimated standard error of the intensity-weighted centroid, pixels, `[u, v]`.
+    #[serde(default)]
+    pub iwc_error_px: [f64; 2],
 }
 
 impl SamplingReport {
@@ -197,9 +419,8 @@ impl SamplingReport {
         pixels: &[PixelEstimate],
         width: usize,
         spp_max: u32,
-        target: Option<f64>,
+        goals: &Goals,
         passes: u32,
-        floor: f64,
         pixels_skipped: u64,
     ) -> SamplingReport {
         let count = pixels.len().max(1) as f64;
@@ -208,31 +429,25 @@ impl SamplingReport {
             .iter()
             .filter(|p| p.hits > 0)
             .fold((0u64, 0u64), |(c, s), p| (c + 1, s + p.n as u64));
-        let flux: f64 = pixels.iter().map(PixelEstimate::mean).sum();
-        let (mut su, mut sv) = (0.0, 0.0);
-        for (k, p) in pixels.iter().enumerate() {
-            let m = p.mean();
-            su += m * ((k % width) as f64 + 0.5);
-            sv += m * ((k / width) as f64 + 0.5);
-        }
-        let (u_bar, v_bar) = if flux > 0.0 {
-            (su / flux, sv / flux)
-        } else {
-            (0.0, 0.0)
-        };
-        let (mut var_flux, mut var_u, mut var_v, mut max_rel) = (0.0, 0.0, 0.0, 0.0f64);
+        let centroids = Centroids::of(pixels, width.max(1));
+        let (mut var_flux, mut var_cob, mut var_iwc, mut max_rel) =
+            (0.0, [0.0; 2], [0.0; 2], 0.0f64);
         for (k, p) in pixels.iter().enumerate() {
             let var = p.variance_of_mean();
-            let du = (k % width) as f64 + 0.5 - u_bar;
-            let dv = (k / width) as f64 + 0.5 - v_bar;
             var_flux += var;
-            var_u += du * du * var;
-            var_v += dv * dv * var;
-            max_rel = max_rel.max(p.relative_error(floor));
+            if let Some(c) = &centroids {
+                let (cob, iwc) = c.sensitivities(k, width.max(1), p.mean());
+                for axis in 0..2 {
+                    var_cob[axis] += cob[axis] * cob[axis] * var;
+                    var_iwc[axis] += iwc[axis] * iwc[axis] * var;
+                }
+            }
+            max_rel = max_rel.max(p.relative_error(goals.floor));
         }
-        let per_flux = |v: f64| if flux > 0.0 { v.sqrt() / flux } else { 0.0 };
+        let flux = centroids.map_or(0.0, |c| c.flux);
         SamplingReport {
-            target,
+            target: goals.relative_error,
+            centroid_target_px: goals.centroid_px,
             spp_max,
             passes,
             mean_spp: total as f64 / count,
@@ -244,8 +459,13 @@ impl SamplingReport {
             pixels_at_ceiling: pixels.iter().filter(|p| p.n >= spp_max).count() as u64,
             pixels_skipped,
             max_relative_error: max_rel,
-            flux_relative_error: per_flux(var_flux),
-            cob_error_px: [per_flux(var_u), per_flux(var_v)],
+            flux_relative_error: if flux > 0.0 {
+                var_flux.sqrt() / flux
+            } else {
+                0.0
+            },
+            cob_error_px: var_cob.map(f64::sqrt),
+            iwc_error_px: var_iwc.map(f64::sqrt),
         }
     }
 }
@@ -264,11 +484,11 @@ mod tests {
 
     #[test]
     fn passes_double_the_running_total_up_to_the_ceiling() {
-        assert_eq!(pass_sizes(64, None), vec![64]);
-        assert_eq!(pass_sizes(4, Some(0.01)), vec![4]);
-        assert_eq!(pass_sizes(64, Some(0.01)), vec![8, 8, 16, 32]);
-        assert_eq!(pass_sizes(100, Some(0.01)), vec![8, 8, 16, 32, 36]);
-        assert_eq!(pass_sizes(100, Some(0.01)).iter().sum::<u32>(), 100);
+        assert_eq!(pass_sizes(64, false), vec![64]);
+        assert_eq!(pass_sizes(4, true), vec![4]);
+        assert_eq!(pass_sizes(64, true), vec![8, 8, 16, 32]);
+        assert_eq!(pass_sizes(100, true), vec![8, 8, 16, 32, 36]);
+        assert_eq!(pass_sizes(100, true).iter().sum::<u32>(), 100);
     }
 
     #[test]
@@ -292,7 +512,12 @@ mod tests {
         let mut pixels = vec![pixel(&[0.5; 8]); 12];
         pixels[5] = pixel(&[0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0]);
         pixels[6].n = 64;
-        let dilated = pixels_to_refine(&pixels, 4, 64, 0.01, 0.05);
+        let goals = Goals {
+            relative_error: Some(0.01),
+            centroid_px: None,
+            floor: 0.05,
+        };
+        let dilated = pixels_to_refine(&pixels, 4, 64, &goals, None);
         let expected: Vec<bool> = (0..12)
             .map(|k| {
                 let (c, r) = (k % 4, k / 4);
@@ -300,6 +525,85 @@ mod tests {
             })
             .collect();
         assert_eq!(dilated, expected);
+    }
+
+    #[test]
+    fn centroid_counts_follow_the_lagrange_optimum() {
+        // 4×1 image: equal means, equal variances; the two outer pixels sit 1.5 px from the
+        // centroid (u = 2), the inner two 0.5 px. CoB sensitivity |u − ū| / F with F = 4.
+        let noisy = pixel(&[0.0, 2.0, 0.0, 2.0, 0.0, 2.0, 0.0, 2.0]);
+        let pixels = vec![noisy; 4];
+        let s = noisy.sample_variance().sqrt();
+        let roots = [1.5, 0.5, 0.5, 1.5].map(|d: f64| d / 4.0 * s);
+        let sum: f64 = roots.iter().sum();
+        let target = 0.01;
+        let counts = CentroidPlan::new(&pixels, 4, target).counts(&pixels, 4, 1 << 20);
+        // The IWC's sensitivity is 2x(u − ū_w)/W = 1/2 per px (x = 1, W = 4), twice the
+        // CoB's 1/F = 1/4: its counts, four times the CoB's, are the ones asked for.
+        for (k, &root) in roots.iter().enumerate() {
+            let expected = 4.0 * root * sum / (target * target);
+            assert!((counts[k] - expected).abs() < 1e-9 * expected, "pixel {k}");
+        }
+        // With those counts the estimated variance is the target's square (IWC, the binding one).
+        let variance: f64 = roots
+            .iter()
+            .zip(&counts)
+            .map(|(r, n)| (2.0 * r).powi(2) / n)
+            .sum();
+        assert!((variance.sqrt() - target).abs() < 1e-9);
+        // Under a ceiling below those counts, every pixel is asked for the ceiling.
+        let capped = CentroidPlan::new(&pixels, 4, target).counts(&pixels, 4, 64);
+        assert_eq!(capped, vec![64.0; 4]);
+        // The outer pixels want three times the inner ones' samples.
+        assert!((counts[0] / counts[1] - 3.0).abs() < 1e-12);
+        // A black image asks for nothing.
+        let black = vec![pixel(&[0.0; 8]); 4];
+        let plan = CentroidPlan::new(&black, 4, target);
+        assert_eq!(plan.counts(&black, 4, 64), vec![0.0; 4]);
+    }
+
+    #[test]
+    fn either_goal_refines_a_pixel() {
+        // 6×1 image: noisy pairs at both ends, far from the centroid, steady pixels between.
+        // Their relative error is under the loose per-pixel target; the centroid goal asks for
+        // every pixel with a noisy neighbour.
+        let steady = pixel(&[1.0; 8]);
+        let noisy = pixel(&[0.9, 1.1, 0.9, 1.1, 0.9, 1.1, 0.9, 1.1]);
+        let pixels = vec![noisy, noisy, steady, steady, noisy, noisy];
+        let relative = Goals {
+            relative_error: Some(0.5),
+            centroid_px: None,
+            floor: 0.0,
+        };
+        // The first pass's estimates are the pilot the plan is made from.
+        let refine = |pilot: &[PixelEstimate], now: &[PixelEstimate], goals: &Goals| {
+            let counts = goals
+                .centroid_px
+                .map(|t| CentroidPlan::new(pilot, pilot.len(), t).counts(now, now.len(), 64));
+            pixels_to_refine(now, now.len(), 64, goals, counts.as_deref())
+        };
+        assert_eq!(refine(&pixels, &pixels, &relative), vec![false; 6]);
+        let both = Goals {
+            centroid_px: Some(1e-3),
+            ..relative
+        };
+        assert_eq!(refine(&pixels, &pixels, &both), vec![true; 6]);
+        // A pixel at the ceiling takes no part.
+        let mut capped = pixels.clone();
+        capped[0].n = 64;
+        let rest = vec![false, true, true, true, true, true];
+        assert_eq!(refine(&pixels, &capped, &both), rest);
+        // A generous centroid target is met already.
+        let loose = Goals {
+            centroid_px: Some(10.0),
+            ..relative
+        };
+        assert_eq!(refine(&pixels, &pixels, &loose), vec![false; 6]);
+        // A pixel's count comes from its neighbours' samples, not its own: a noisy pixel
+        // among steady ones is not refined, its neighbour is.
+        let lone = vec![noisy, steady, steady, steady, steady];
+        let refined = vec![false, true, false, false, false];
+        assert_eq!(refine(&lone, &lone, &both), refined);
     }
 
     #[test]
@@ -315,12 +619,18 @@ mod tests {
         // Two pixels of a 2×1 image, means 1 and 1, variances of the mean 0.25/4 each.
         let a = pixel(&[0.5, 1.5, 0.5, 1.5]);
         let pixels = vec![a, a];
-        let r = SamplingReport::summarise(&pixels, 2, 64, Some(0.01), 1, 0.0, 0);
+        let goals = Goals {
+            relative_error: Some(0.01),
+            ..Goals::default()
+        };
+        let r = SamplingReport::summarise(&pixels, 2, 64, &goals, 1, 0);
         let var = a.variance_of_mean();
         assert!((r.flux_relative_error - (2.0 * var).sqrt() / 2.0).abs() < 1e-12);
         // ū = 1; each pixel is 0.5 px from it.
         assert!((r.cob_error_px[0] - (2.0 * 0.25 * var).sqrt() / 2.0).abs() < 1e-12);
         assert_eq!(r.cob_error_px[1], 0.0);
+        // ū_w = 1 too; sensitivity 2·1·0.5 / W, W = 2.
+        assert!((r.iwc_error_px[0] - (2.0 * 0.25 * var).sqrt()).abs() < 1e-12);
         assert_eq!(r.mean_spp, 4.0);
         assert_eq!(r.pixels_at_ceiling, 0);
     }

@@ -80,7 +80,7 @@ pub struct Layers {
 }
 
 /// Renders the world with at most `spp` samples per pixel: all of them without
-/// `render.target`, else as many as [`crate::adaptive`] decides. `on_tile` is called after each
+/// `render.target` or `render.centroid_target_px`, else as many as [`crate::adaptive`] decides. `on_tile` is called after each
 /// tile of each pass with the tile's pixel count (for progress bars: the total is
 /// `width · height ·` [`pass_count`]).
 pub fn render(
@@ -90,8 +90,12 @@ pub fn render(
     on_tile: &(dyn Fn(u64) + Sync),
 ) -> RadianceImage {
     let (w, h) = (world.camera.width, world.camera.height);
-    let target = world.spec.render.target;
-    let passes = adaptive::pass_sizes(spp, target);
+    let mut goals = adaptive::Goals {
+        relative_error: world.spec.render.target,
+        centroid_px: world.spec.render.centroid_target_px,
+        floor: 0.0,
+    };
+    let passes = adaptive::pass_sizes(spp, goals.any());
     let counters = Counters::default();
     // Built here, before the tiles run, rather than by whichever tile asks first.
     world.horizon();
@@ -107,7 +111,7 @@ pub fn render(
 
     let n = (w * h) as usize;
     let mut refine = vec![true; n];
-    let mut floor = 0.0;
+    let mut centroid_plan: Option<adaptive::CentroidPlan> = None;
     let mut pixels = vec![PixelEstimate::default(); n];
     for (pass, &count) in passes.iter().enumerate() {
         tiles.par_iter_mut().for_each(|tile| {
@@ -118,10 +122,17 @@ pub fn render(
         });
         gather(&tiles, w, &mut pixels);
         if pass == 0 {
-            floor = adaptive::FLOOR_FRACTION * adaptive::reference_radiance(&pixels);
+            goals.floor = adaptive::FLOOR_FRACTION * adaptive::reference_radiance(&pixels);
+            centroid_plan = goals
+                .centroid_px
+                .map(|t| adaptive::CentroidPlan::new(&pixels, w as usize, t));
         }
-        if let (Some(target), true) = (target, pass + 1 < passes.len()) {
-            refine = adaptive::pixels_to_refine(&pixels, w as usize, spp, target, floor);
+        if pass + 1 < passes.len() {
+            let counts = centroid_plan
+                .as_ref()
+                .map(|plan| plan.counts(&pixels, w as usize, spp));
+            refine =
+                adaptive::pixels_to_refine(&pixels, w as usize, spp, &goals, counts.as_deref());
         }
     }
 
@@ -142,9 +153,8 @@ pub fn render(
             &pixels,
             w as usize,
             spp,
-            target,
+            &goals,
             passes.len() as u32,
-            floor,
             pixels_skipped,
         ),
     };
@@ -156,7 +166,9 @@ pub fn render(
 
 /// The passes a render of `world` at `spp` samples per pixel makes (1 without a target).
 pub fn pass_count(world: &World, spp: u32) -> u64 {
-    adaptive::pass_sizes(spp, world.spec.render.target).len() as u64
+    let render = &world.spec.render;
+    let adaptive = render.target.is_some() || render.centroid_target_px.is_some();
+    adaptive::pass_sizes(spp, adaptive).len() as u64
 }
 
 /// Copies every tile's pixel estimates into the image-wide array.

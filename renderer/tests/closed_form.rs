@@ -205,6 +205,71 @@ fn adaptive_sampling_keeps_lambert_and_lommel_seeliger_spheres_exact() {
     );
 }
 
+/// The intensity-weighted centroid `Σ x²(u, v) / Σ x²` of a `width`-wide image.
+fn intensity_weighted_centroid<T: Copy + Into<f64>>(image: &[T], width: usize) -> [f64; 2] {
+    let (mut w, mut u, mut v) = (0.0, 0.0, 0.0);
+    for (k, &x) in image.iter().enumerate() {
+        let x2 = x.into() * x.into();
+        w += x2;
+        u += x2 * ((k % width) as f64 + 0.5);
+        v += x2 * ((k / width) as f64 + 0.5);
+    }
+    [u / w, v / w]
+}
+
+/// Sampling to a centroid target: the render's own estimate of its centroids' error is within
+/// the target, their true error (against the closed form) within three times it, and the
+/// samples were spent unevenly (the mean over the body well under the ceiling). The estimate
+/// `s²/n` is conservative for the stratified limb pixels (at 120° it says 0.003–0.004 px where
+/// the error is 0.0004), so the ceiling is set high enough for it to be met.
+#[test]
+fn centroid_target_bounds_the_centroid_errors_of_lambert_spheres() {
+    const TARGET_PX: f64 = 0.004;
+    const CEILING: u32 = 4096;
+    let brdf = BrdfSpec::Lambert { albedo: 0.3 };
+    for (phase, azimuth) in [(0.0, 0.0), (60.0, 137.0), (120.0, 250.0)] {
+        let spec = scene(&brdf, phase, azimuth, &Body::Sphere, None)
+            .with_sampling(CEILING, 1)
+            .with_centroid_target(Some(TARGET_PX));
+        let world = World::new(spec).unwrap();
+        let img = render(&world, CEILING, Layers::default(), &|_| {});
+        let exact = sphere_image(
+            &world.camera,
+            DVec3::ZERO,
+            1.0,
+            world.sun.direction,
+            world.sun.irradiance,
+            &brdf,
+            16,
+        );
+        let w = world.camera.width as usize;
+        let distance = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+        let cob = distance(
+            centre_of_brightness(&img.radiance, w),
+            centre_of_brightness(&exact.radiance, w),
+        );
+        let iwc = distance(
+            intensity_weighted_centroid(&img.radiance, w),
+            intensity_weighted_centroid(&exact.radiance, w),
+        );
+        let s = &img.sampling;
+        let estimated = |e: [f64; 2]| e[0].hypot(e[1]);
+        println!(
+            "phase {phase}: CoB {cob:.4} px (estimated ± {:.4}), IWC {iwc:.4} px (± {:.4}), \
+             {:.1} spp on the body",
+            estimated(s.cob_error_px),
+            estimated(s.iwc_error_px),
+            s.mean_spp_on_body
+        );
+        assert_eq!(s.centroid_target_px, Some(TARGET_PX));
+        assert!(estimated(s.cob_error_px) <= TARGET_PX, "phase {phase}");
+        assert!(estimated(s.iwc_error_px) <= TARGET_PX, "phase {phase}");
+        assert!(cob < 3.0 * TARGET_PX, "CoB error {cob} px at phase {phase}");
+        assert!(iwc < 3.0 * TARGET_PX, "IWC error {iwc} px at phase {phase}");
+        assert!(s.mean_spp_on_body < CEILING as f64 / 4.0, "phase {phase}");
+    }
+}
+
 // Interpolated normals near the terminator differ from the true sphere's (a pixel can be lit
 // through its shading normal while its facet faces away), hence the looser terminator bound.
 // At phase 150° the 6 px crescent's limb is polyhedral: for Lommel–Seeliger at azimuth 250°

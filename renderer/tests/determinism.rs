@@ -11,7 +11,21 @@ use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{BlurSpec, CameraSpec, NoiseSpec, SceneSpec, SensorSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
-fn scene(seed: u64, target: Option<f64>) -> SceneSpec {
+/// How the determinism scenes sample: every pixel alike, or adaptively to a per-pixel or a
+/// centroid target.
+#[derive(Clone, Copy, Debug)]
+enum Sampling {
+    Plain,
+    Relative(f64),
+    Centroid(f64),
+}
+
+fn scene(seed: u64, sampling: Sampling) -> SceneSpec {
+    let (target, centroid) = match sampling {
+        Sampling::Plain => (None, None),
+        Sampling::Relative(t) => (Some(t), None),
+        Sampling::Centroid(t) => (None, Some(t)),
+    };
     SceneSpec::default()
         .with_name("det")
         .with_seed(seed)
@@ -31,8 +45,16 @@ fn scene(seed: u64, target: Option<f64>) -> SceneSpec {
             metallic: 0.0,
             specular: 0.5,
         })
-        .with_sampling(if target.is_some() { 32 } else { 8 }, 4)
+        .with_sampling(
+            if matches!(sampling, Sampling::Plain) {
+                8
+            } else {
+                32
+            },
+            4,
+        )
         .with_target(target)
+        .with_centroid_target(centroid)
         .with_sensor(SensorSpec {
             bits: 12,
             noise: NoiseSpec {
@@ -48,10 +70,10 @@ fn scene(seed: u64, target: Option<f64>) -> SceneSpec {
 fn render_with_threads(
     threads: usize,
     seed: u64,
-    target: Option<f64>,
+    sampling: Sampling,
     out: &Path,
 ) -> (Vec<u8>, Vec<u8>) {
-    let world = World::new(scene(seed, target)).unwrap();
+    let world = World::new(scene(seed, sampling)).unwrap();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -68,32 +90,39 @@ fn render_with_threads(
     )
 }
 
-fn check_thread_independence(target: Option<f64>) {
+fn check_thread_independence(sampling: Sampling) {
     let dir = tempfile::tempdir().unwrap();
-    let (exr1, png1) = render_with_threads(1, 5, target, &dir.path().join("t1"));
+    let (exr1, png1) = render_with_threads(1, 5, sampling, &dir.path().join("t1"));
     // Several 2-thread runs: scheduling differs from run to run, the bytes must not.
     for run in 0..4 {
-        let (exr2, png2) = render_with_threads(2, 5, target, &dir.path().join(format!("t2-{run}")));
+        let (exr2, png2) =
+            render_with_threads(2, 5, sampling, &dir.path().join(format!("t2-{run}")));
         assert!(
             exr1 == exr2,
-            "EXR differs between 1 and 2 threads (run {run}, target {target:?})"
+            "EXR differs between 1 and 2 threads (run {run}, {sampling:?})"
         );
         assert!(
             png1 == png2,
-            "PNG differs between 1 and 2 threads (run {run}, target {target:?})"
+            "PNG differs between 1 and 2 threads (run {run}, {sampling:?})"
         );
     }
-    let (exr3, _) = render_with_threads(2, 6, target, &dir.path().join("t3"));
+    let (exr3, _) = render_with_threads(2, 6, sampling, &dir.path().join("t3"));
     assert!(exr1 != exr3, "a different seed must give a different image");
 }
 
 #[test]
 fn one_and_two_threads_give_identical_files() {
-    check_thread_independence(None);
+    check_thread_independence(Sampling::Plain);
 }
 
 /// Adaptive sampling decides between passes from per-pixel data only: still thread-independent.
 #[test]
 fn adaptive_sampling_gives_identical_files_on_any_thread_count() {
-    check_thread_independence(Some(0.02));
+    check_thread_independence(Sampling::Relative(0.02));
+}
+
+/// So does the centroid target, whose per-pixel counts come from sums over the whole image.
+#[test]
+fn centroid_targeted_sampling_gives_identical_files_on_any_thread_count() {
+    check_thread_independence(Sampling::Centroid(0.01));
 }

@@ -110,13 +110,17 @@ fn render_one(path: &Path, args: &Args) -> Result<()> {
         eprintln!("warning: {}: {w}", path.display());
     }
     let sampling = &summary.sidecar.sampling;
-    let samples = match sampling.as_ref().filter(|s| s.target.is_some()) {
+    let adaptive = sampling
+        .as_ref()
+        .filter(|s| s.target.is_some() || s.centroid_target_px.is_some());
+    let samples = match adaptive {
         Some(s) => format!(
-            "adaptive ≤ {} spp (mean {:.1}, {:.1} on the body; CoB ± {:.4} px)",
+            "adaptive ≤ {} spp (mean {:.1}, {:.1} on the body; CoB ± {:.4} px, IWC ± {:.4} px)",
             s.spp_max,
             s.mean_spp,
             s.mean_spp_on_body,
-            s.cob_error_px[0].hypot(s.cob_error_px[1])
+            s.cob_error_px[0].hypot(s.cob_error_px[1]),
+            s.iwc_error_px[0].hypot(s.iwc_error_px[1])
         ),
         None => format!("{} spp", summary.spp),
     };

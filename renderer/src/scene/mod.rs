@@ -155,6 +155,12 @@ impl SceneSpec {
         self
     }
 
+    /// Sets adaptive sampling's goal for the image's centroids, pixels (`None`: no such goal).
+    pub fn with_centroid_target(mut self, target_px: Option<f64>) -> Self {
+        self.render.centroid_target_px = target_px;
+        self
+    }
+
     /// Sets the sensor.
     pub fn with_sensor(mut self, sensor: SensorSpec) -> Self {
         self.sensor = sensor;
@@ -349,6 +355,10 @@ brdf = { model = "lambert", albedo = 0.2 }
         for bad_target in [0.0, 1.0, -0.1, f64::NAN] {
             let s = SceneSpec::default().with_target(Some(bad_target));
             assert_eq!(s.validate().unwrap_err().0, "render.target");
+        }
+        for bad_target in [0.0, -0.5, f64::NAN, f64::INFINITY] {
+            let s = SceneSpec::default().with_centroid_target(Some(bad_target));
+            assert_eq!(s.validate().unwrap_err().0, "render.centroid_target_px");
         }
         // The shipped scene ends in its `[render]` table: a target added there is read.
         let toml = format!(

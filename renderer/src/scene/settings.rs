@@ -14,6 +14,10 @@ pub struct RenderSpec {
     /// Adaptive sampling's goal: each pixel's estimated relative standard error
     /// ([`crate::adaptive`]); `None` spends `spp` samples in every pixel.
     pub target: Option<f64>,
+    /// Adaptive sampling's goal for the image's centroids: the estimated standard error, in
+    /// pixels, of its centre of brightness and of its intensity-weighted centroid
+    /// ([`crate::adaptive`]); `None`: no such goal.
+    pub centroid_target_px: Option<f64>,
     /// How the first bounce of a path picks its direction.
     pub bounce_sampling: BounceSampling,
 }
@@ -55,21 +59,30 @@ impl Default for RenderSpec {
             spp: 64,
             max_bounces: 3,
             target: None,
+            centroid_target_px: None,
             bounce_sampling: BounceSampling::Horizon,
         }
     }
 }
 
 impl RenderSpec {
-    /// Checks both counts; on failure returns the offending key (relative to `[render]`) and
+    /// Checks both counts and both targets; on failure returns the offending key (relative to `[render]`) and
     /// the problem.
     pub fn validate(&self) -> Result<(), Invalid> {
         int_in("spp", self.spp, 1, 1 << 20)?;
         int_in("max_bounces", self.max_bounces, 1, 64)?;
-        match self.target {
-            Some(t) if !(t.is_finite() && t > 0.0 && t < 1.0) => bad(
+        if let Some(t) = self.target
+            && !(t.is_finite() && t > 0.0 && t < 1.0)
+        {
+            return bad(
                 "target",
                 format!("must be a relative error in (0, 1), got {t}"),
+            );
+        }
+        match self.centroid_target_px {
+            Some(t) if !(t.is_finite() && t > 0.0) => bad(
+                "centroid_target_px",
+                format!("must be a positive number of pixels, got {t}"),
             ),
             _ => Ok(()),
         }

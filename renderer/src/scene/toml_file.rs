@@ -81,6 +81,7 @@ struct RawRender {
     spp: Option<i64>,
     max_bounces: Option<i64>,
     target: Option<f64>,
+    centroid_target_px: Option<f64>,
     bounce_sampling: Option<String>,
 }
 
@@ -293,6 +294,7 @@ impl RawRender {
                 .max_bounces
                 .map_or(Ok(d.max_bounces), |n| unsigned("max_bounces", n))?,
             target: self.target.or(d.target),
+            centroid_target_px: self.centroid_target_px.or(d.centroid_target_px),
             bounce_sampling: match self.bounce_sampling {
                 None => d.bounce_sampling,
                 Some(name) => BounceSampling::from_name(&name).map_or_else(
