@@ -114,6 +114,7 @@ impl ImageJob {
                 spp: plan.spp,
                 max_bounces: plan.max_bounces,
                 target: plan.target,
+                centroid_target_px: plan.centroid_target_px,
                 bounce_sampling: plan.bounce_sampling,
             },
             sensor: plan.sensor(),

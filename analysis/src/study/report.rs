@@ -34,13 +34,22 @@ enum Block {
 /// The samples a plan spends, as the report states them: a fixed count, or adaptive sampling's
 /// target under its ceiling.
 fn sampling_line(plan: &RenderPlan) -> String {
-    let samples = match plan.target {
-        Some(target) => format!(
-            "adaptive: {} % estimated relative error per pixel, at most {} samples per pixel",
-            100.0 * target,
-            plan.spp
-        ),
-        None => format!("{} samples per pixel", plan.spp),
+    let samples = match (plan.target, plan.centroid_target_px) {
+        (None, None) => format!("{} samples per pixel", plan.spp),
+        (target, centroid) => {
+            let goals: Vec<String> = [
+                target.map(|t| format!("{} % estimated relative error per pixel", 100.0 * t)),
+                centroid.map(|t| format!("{t} px estimated error of the centroids")),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            format!(
+                "adaptive: {}, at most {} samples per pixel",
+                goals.join(" and "),
+                plan.spp
+            )
+        }
     };
     let bounces = match (plan.max_bounces, plan.bounce_sampling) {
         (1, _) => String::new(),

@@ -111,6 +111,11 @@ pub struct RenderPlan {
     /// `spp` is then the ceiling). Absent: `spp` samples in every pixel.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target: Option<f64>,
+    /// Adaptive sampling's target standard error of each image's centre of brightness and
+    /// intensity-weighted centroid, pixels (`render.centroid_target_px` of a scene; `spp` is
+    /// then the ceiling). Absent: no such goal.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub centroid_target_px: Option<f64>,
     /// How first bounces are drawn (`render.bounce_sampling` of a scene): `"horizon"` (the
     /// default) or `"brdf"`. The same images in expectation, with different noise.
     #[serde(default, skip_serializing_if = "is_horizon")]
@@ -373,6 +378,14 @@ impl StudySpec {
                 format!("must be a relative error in (0, 1), got {t}"),
             );
         }
+        if let Some(t) = r.centroid_target_px
+            && !(t.is_finite() && t > 0.0)
+        {
+            return bad(
+                "render.centroid_target_px",
+                format!("must be a positive number of pixels, got {t}"),
+            );
+        }
         if !r.azimuth_deg.is_finite() {
             return bad("render.azimuth_deg", "must be finite".into());
         }
@@ -471,6 +484,11 @@ mod tests {
                 "render.frame_fraction",
             ),
             ("spp = ", "spp = 0 #", "render.spp"),
+            (
+                "spp = ",
+                "centroid_target_px = 0\nspp = ",
+                "render.centroid_target_px",
+            ),
             ("\"cob\",", "\"nope\",", "methods.run[0]"),
             (
                 "views = [\"x\", \"y\", \"z\"]",

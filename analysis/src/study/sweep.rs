@@ -9,7 +9,8 @@
 //! values = [0, 10, 20, 30]    # numbers; for brdf, inline tables as in [render] brdf:
 //!                             # [{ model = "lambert", albedo = 0.8 }, …]; for rendering,
 //!                             # inline tables of [render]'s sampling keys (spp, max_bounces,
-//!                             # target, bounce_sampling): [{ spp = 64 }, { spp = 16 }]
+//!                             # target, centroid_target_px, bounce_sampling):
+//!                             # [{ spp = 64 }, { spp = 16 }]
 //! azimuths_deg = [0, 120, 240]   # phase only: each value at each Sun azimuth
 //! models = ["1-5-5", "9-5-5"]    # or layers = [1, 5, 9]; neither: every model
 //! usable_rel = 0.01           # a method is usable where 90 % of its CEEs are below this
@@ -92,6 +93,8 @@ pub struct RenderingChoice {
     pub max_bounces: Option<u32>,
     /// `render.target`.
     pub target: Option<f64>,
+    /// `render.centroid_target_px`.
+    pub centroid_target_px: Option<f64>,
     /// `render.bounce_sampling`.
     pub bounce_sampling: Option<BounceSampling>,
 }
@@ -108,6 +111,10 @@ impl RenderingChoice {
         if let Some(t) = self.target {
             plan.target = Some(t);
             label.push(format!("target {t}"));
+        }
+        if let Some(t) = self.centroid_target_px {
+            plan.centroid_target_px = Some(t);
+            label.push(format!("centroids ± {t} px"));
         }
         if let Some(b) = self.max_bounces {
             plan.max_bounces = b;
@@ -1088,7 +1095,8 @@ mod tests {
 
         let r = spec_with(
             "parameter = \"rendering\"\nvalues = [{}, { spp = 16, max_bounces = 1 }, \
-             { target = 0.02, bounce_sampling = \"brdf\" }]\n",
+             { target = 0.02, bounce_sampling = \"brdf\" }, \
+             { spp = 256, centroid_target_px = 0.005 }]\n",
         )
         .unwrap();
         let sw = r.sweep.as_ref().unwrap();
@@ -1099,7 +1107,8 @@ mod tests {
             [
                 "64 spp",
                 "16 spp, direct light",
-                "64 spp, target 0.02, brdf bounces"
+                "64 spp, target 0.02, brdf bounces",
+                "256 spp, centroids ± 0.005 px"
             ]
         );
         assert_eq!(pts[0].plan, r.render);
@@ -1116,6 +1125,7 @@ mod tests {
             (pts[2].plan.target, pts[2].plan.bounce_sampling),
             (Some(0.02), BounceSampling::Brdf)
         );
+        assert_eq!(pts[3].plan.centroid_target_px, Some(0.005));
     }
 
     #[test]
@@ -1162,6 +1172,10 @@ mod tests {
             (
                 "parameter = \"rendering\"\nvalues = [{ max_bounces = 0 }]\n",
                 "render.max_bounces",
+            ),
+            (
+                "parameter = \"rendering\"\nvalues = [{ centroid_target_px = -0.01 }]\n",
+                "render.centroid_target_px",
             ),
             (
                 "parameter = \"rendering\"\nvalues = [{}, { spp = 64 }]\n",
