@@ -176,13 +176,6 @@ pub struct Goals {
     pub floor: f64,
 }
 
-impl Goals {
-    /// Whether the render is adaptive at all.
-    pub fn any(&self) -> bool {
-        self.relative_error.is_some() || self.centroid_px.is_some()
-    }
-}
-
 /// Which pixels of a `width`-wide image take part in the next pass, if below `spp` samples:
 /// those above the relative-error goal and their eight neighbours, and those below their
 /// count in `centroid_counts` ([`CentroidPlan::counts`], for the centroid goal).
@@ -203,18 +196,10 @@ pub fn pixels_to_refine(
     if width == 0 {
         return noisy;
     }
-    let height = pixels.len() / width;
     let mut refine = noisy.clone();
-    for row in 0..height {
-        for col in 0..width {
-            let k = row * width + col;
-            if refine[k] || pixels[k].n >= spp {
-                continue;
-            }
-            let rows = row.saturating_sub(1)..=(row + 1).min(height - 1);
-            refine[k] = rows.into_iter().any(|r| {
-                (col.saturating_sub(1)..=(col + 1).min(width - 1)).any(|c| noisy[r * width + c])
-            });
+    for k in 0..pixels.len() / width * width {
+        if !refine[k] && pixels[k].n < spp {
+            refine[k] = neighbours(k, width, pixels.len()).any(|j| noisy[j]);
         }
     }
     if let Some(counts) = centroid_counts {
@@ -226,7 +211,7 @@ pub fn pixels_to_refine(
 }
 
 /// The image's flux, centre of brightness and intensity-weighted centroid from the pixels'
-/// means (pixel centres at `i + 0.5`); `None` for a black image.
+/// means (pixel centres at `i + 0.5`); `None` for a black (or empty) image.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Centroids {
     flux: f64,
@@ -238,6 +223,9 @@ struct Centroids {
 
 impl Centroids {
     fn of(pixels: &[PixelEstimate], width: usize) -> Option<Centroids> {
+        if width == 0 {
+            return None;
+        }
         let (mut flux, mut weight) = (0.0, 0.0);
         let (mut cob, mut iwc) = ([0.0; 2], [0.0; 2]);
         for (k, p) in pixels.iter().enumerate() {
@@ -268,6 +256,17 @@ impl Centroids {
     }
 }
 
+/// The indices of pixel `k`'s (up to) eight neighbours in a `width`-wide image of `len` pixels.
+fn neighbours(k: usize, width: usize, len: usize) -> impl Iterator<Item = usize> {
+    let (col, row) = (k % width, k / width);
+    let height = len / width;
+    let rows = row.saturating_sub(1)..=(row + 1).min(height - 1);
+    rows.flat_map(move |r| {
+        (col.saturating_sub(1)..=(col + 1).min(width - 1)).map(move |c| r * width + c)
+    })
+    .filter(move |&j| j != k)
+}
+
 /// Pixel `k`'s centre `(u, v)` in a `width`-wide image.
 fn pixel_centre(k: usize, width: usize) -> (f64, f64) {
     ((k % width) as f64 + 0.5, (k / width) as f64 + 0.5)
@@ -286,26 +285,19 @@ pub struct CentroidPlan {
 impl CentroidPlan {
     /// The plan of a `width`-wide image from the first pass's estimates `pilot`.
     pub fn new(pilot: &[PixelEstimate], width: usize, target_px: f64) -> CentroidPlan {
-        let Some(c) = Centroids::of(pilot, width).filter(|_| width > 0) else {
+        let Some(c) = Centroids::of(pilot, width) else {
             return CentroidPlan {
                 shares: vec![[0.0; 2]; pilot.len()],
                 target_px,
             };
         };
-        let height = pilot.len() / width;
         let shares = (0..pilot.len())
             .map(|k| {
-                let (col, row) = (k % width, k / width);
                 let (mut s2, mut m, mut count) = (0.0, 0.0, 0u32);
-                for r in row.saturating_sub(1)..=(row + 1).min(height - 1) {
-                    for c in col.saturating_sub(1)..=(col + 1).min(width - 1) {
-                        if (r, c) != (row, col) {
-                            let q = &pilot[r * width + c];
-                            s2 += q.sample_variance();
-                            m += q.mean();
-                            count += 1;
-                        }
-                    }
+                for q in neighbours(k, width, pilot.len()).map(|j| &pilot[j]) {
+                    s2 += q.sample_variance();
+                    m += q.mean();
+                    count += 1;
                 }
                 let count = count.max(1) as f64;
                 let (s, mean) = ((s2 / count).sqrt(), m / count);
@@ -324,24 +316,25 @@ impl CentroidPlan {
     /// target cannot be reached under `spp`, every pixel with a share is asked for `spp`.
     pub fn counts(&self, pixels: &[PixelEstimate], width: usize, spp: u32) -> Vec<f64> {
         let mut counts = vec![0.0; pixels.len()];
-        let Some(c) = Centroids::of(pixels, width).filter(|_| width > 0) else {
+        let Some(c) = Centroids::of(pixels, width) else {
             return counts;
         };
         let spp = spp as f64;
         let t2 = self.target_px * self.target_px;
-        for estimator in 0..2 {
-            // (aᵢ, cᵢ, nᵢ) of the pixels that have a share or a variance.
-            let terms: Vec<(f64, f64, f64)> = pixels
-                .iter()
-                .enumerate()
-                .filter_map(|(k, p)| {
-                    let sens = c.sensitivities(k, width, p.mean());
-                    let [du, dv] = if estimator == 0 { sens.0 } else { sens.1 };
-                    let share = self.shares[k][estimator];
-                    let c_i = (du * du + dv * dv) * p.sample_variance();
-                    (share > 0.0 || c_i > 0.0).then_some((share, c_i, p.n.max(1) as f64))
-                })
-                .collect();
+        // Per centroid, (aᵢ, cᵢ, nᵢ) of the pixels that have a share or a variance.
+        let mut all_terms: [Vec<(f64, f64, f64)>; 2] = [Vec::new(), Vec::new()];
+        for (k, p) in pixels.iter().enumerate() {
+            let (cob, iwc) = c.sensitivities(k, width, p.mean());
+            let s2 = p.sample_variance();
+            for (estimator, [du, dv]) in [cob, iwc].into_iter().enumerate() {
+                let share = self.shares[k][estimator];
+                let c_i = (du * du + dv * dv) * s2;
+                if share > 0.0 || c_i > 0.0 {
+                    all_terms[estimator].push((share, c_i, p.n.max(1) as f64));
+                }
+            }
+        }
+        for (estimator, terms) in all_terms.iter().enumerate() {
             let variance = |lambda: f64| -> f64 {
                 terms
                     .iter()
@@ -429,14 +422,14 @@ impl SamplingReport {
             .iter()
             .filter(|p| p.hits > 0)
             .fold((0u64, 0u64), |(c, s), p| (c + 1, s + p.n as u64));
-        let centroids = Centroids::of(pixels, width.max(1));
+        let centroids = Centroids::of(pixels, width);
         let (mut var_flux, mut var_cob, mut var_iwc, mut max_rel) =
             (0.0, [0.0; 2], [0.0; 2], 0.0f64);
         for (k, p) in pixels.iter().enumerate() {
             let var = p.variance_of_mean();
             var_flux += var;
             if let Some(c) = &centroids {
-                let (cob, iwc) = c.sensitivities(k, width.max(1), p.mean());
+                let (cob, iwc) = c.sensitivities(k, width, p.mean());
                 for axis in 0..2 {
                     var_cob[axis] += cob[axis] * cob[axis] * var;
                     var_iwc[axis] += iwc[axis] * iwc[axis] * var;

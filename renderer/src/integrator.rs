@@ -95,7 +95,7 @@ pub fn render(
         centroid_px: world.spec.render.centroid_target_px,
         floor: 0.0,
     };
-    let passes = adaptive::pass_sizes(spp, goals.any());
+    let passes = adaptive::pass_sizes(spp, world.spec.render.is_adaptive());
     let counters = Counters::default();
     // Built here, before the tiles run, rather than by whichever tile asks first.
     world.horizon();
@@ -166,9 +166,7 @@ pub fn render(
 
 /// The passes a render of `world` at `spp` samples per pixel makes (1 without a target).
 pub fn pass_count(world: &World, spp: u32) -> u64 {
-    let render = &world.spec.render;
-    let adaptive = render.target.is_some() || render.centroid_target_px.is_some();
-    adaptive::pass_sizes(spp, adaptive).len() as u64
+    adaptive::pass_sizes(spp, world.spec.render.is_adaptive()).len() as u64
 }
 
 /// Copies every tile's pixel estimates into the image-wide array.

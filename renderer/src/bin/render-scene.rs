@@ -112,7 +112,7 @@ fn render_one(path: &Path, args: &Args) -> Result<()> {
     let sampling = &summary.sidecar.sampling;
     let adaptive = sampling
         .as_ref()
-        .filter(|s| s.target.is_some() || s.centroid_target_px.is_some());
+        .filter(|_| world.spec.render.is_adaptive());
     let samples = match adaptive {
         Some(s) => format!(
             "adaptive ≤ {} spp (mean {:.1}, {:.1} on the body; CoB ± {:.4} px, IWC ± {:.4} px)",

@@ -66,6 +66,11 @@ impl Default for RenderSpec {
 }
 
 impl RenderSpec {
+    /// Whether the render samples adaptively: with either target, `spp` is a ceiling.
+    pub fn is_adaptive(&self) -> bool {
+        self.target.is_some() || self.centroid_target_px.is_some()
+    }
+
     /// Checks both counts and both targets; on failure returns the offending key (relative to `[render]`) and
     /// the problem.
     pub fn validate(&self) -> Result<(), Invalid> {
