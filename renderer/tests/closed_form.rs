@@ -15,7 +15,7 @@ use std::path::PathBuf;
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
-use renderer::closed_form::{centre_of_brightness, sphere_image};
+use renderer::closed_form::{SphereImage, centre_of_brightness, sphere_image};
 use renderer::integrator::{Layers, render};
 use renderer::scene::{CameraSpec, LookAt, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
@@ -65,10 +65,10 @@ fn scene(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Option<
     spec
 }
 
-fn compare(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Option<f64>) -> Errors {
-    let world = World::new(scene(brdf, phase, azimuth, body, target)).unwrap();
-    let img = render(&world, spp_for(phase), Layers::default(), &|_| {});
-    let exact = sphere_image(
+/// The closed-form image of the unit sphere at the origin that `world` renders (16² samples
+/// of each pixel's footprint).
+fn exact_image(world: &World, brdf: &BrdfSpec) -> SphereImage {
+    sphere_image(
         &world.camera,
         DVec3::ZERO,
         1.0,
@@ -76,7 +76,13 @@ fn compare(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Optio
         world.sun.irradiance,
         brdf,
         16,
-    );
+    )
+}
+
+fn compare(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Option<f64>) -> Errors {
+    let world = World::new(scene(brdf, phase, azimuth, body, target)).unwrap();
+    let img = render(&world, spp_for(phase), Layers::default(), &|_| {});
+    let exact = exact_image(&world, brdf);
     let peak = exact.radiance.iter().cloned().fold(0.0, f64::max);
     // Relative errors over fully covered pixels lit by more than 1 % of the peak; pixels the
     // terminator crosses (a kink in the integrand, where values are small) are kept apart.
@@ -233,15 +239,7 @@ fn centroid_target_bounds_the_centroid_errors_of_lambert_spheres() {
             .with_centroid_target(Some(TARGET_PX));
         let world = World::new(spec).unwrap();
         let img = render(&world, CEILING, Layers::default(), &|_| {});
-        let exact = sphere_image(
-            &world.camera,
-            DVec3::ZERO,
-            1.0,
-            world.sun.direction,
-            world.sun.irradiance,
-            &brdf,
-            16,
-        );
+        let exact = exact_image(&world, &brdf);
         let w = world.camera.width as usize;
         let distance = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
         let cob = distance(
