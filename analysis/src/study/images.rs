@@ -14,8 +14,7 @@ use std::sync::Arc;
 use renderer::geometry::HorizonMap;
 use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{
-    BodySpec, CameraSpec, LookAt, OutputSpec, RenderSpec, SceneSpec, ShapeSpec, SunDirection,
-    SunSpec,
+    BodySpec, CameraSpec, LookAt, OutputSpec, SceneSpec, ShapeSpec, SunDirection, SunSpec,
 };
 use renderer::sidecar::Sidecar;
 use renderer::world::World;
@@ -110,13 +109,7 @@ impl ImageJob {
                 brdf: plan.brdf.clone(),
                 smooth_normals: false,
             },
-            render: RenderSpec {
-                spp: plan.spp,
-                max_bounces: plan.max_bounces,
-                target: plan.target,
-                centroid_target_px: plan.centroid_target_px,
-                bounce_sampling: plan.bounce_sampling,
-            },
+            render: plan.sampling(),
             sensor: plan.sensor(),
             output: OutputSpec::default(),
         }

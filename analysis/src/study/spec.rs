@@ -226,6 +226,18 @@ impl RenderPlan {
         }
     }
 
+    /// The sampling of every image: the plan's samples, bounces, targets and bounce sampling,
+    /// as a scene's `[render]`.
+    pub fn sampling(&self) -> renderer::scene::RenderSpec {
+        renderer::scene::RenderSpec {
+            spp: self.spp,
+            max_bounces: self.max_bounces,
+            target: self.target,
+            centroid_target_px: self.centroid_target_px,
+            bounce_sampling: self.bounce_sampling,
+        }
+    }
+
     /// The sensor of every image: the plan's bits, noise and blur, auto exposure, PNG.
     pub fn sensor(&self) -> renderer::scene::SensorSpec {
         use renderer::scene::{BlurSpec, ImageFormat, NoiseSpec, SensorSpec};
@@ -370,38 +382,26 @@ impl StudySpec {
                 format!("must be in [0, 180), got {}", r.phase_deg),
             );
         }
-        if let Some(t) = r.target
-            && !(t.is_finite() && t > 0.0 && t < 1.0)
-        {
-            return bad(
-                "render.target",
-                format!("must be a relative error in (0, 1), got {t}"),
-            );
-        }
-        if let Some(t) = r.centroid_target_px
-            && !(t.is_finite() && t > 0.0)
-        {
-            return bad(
-                "render.centroid_target_px",
-                format!("must be a positive number of pixels, got {t}"),
-            );
-        }
         if !r.azimuth_deg.is_finite() {
             return bad("render.azimuth_deg", "must be finite".into());
         }
         r.brdf
             .validate()
             .map_err(|(k, m)| (format!("render.brdf.{k}"), m))?;
-        for (key, spp) in [("render.spp", r.spp), ("render.quick.spp", r.quick.spp)] {
-            if spp == 0 || spp > 1 << 20 {
-                return bad(key, format!("must be in 1..=1048576, got {spp}"));
-            }
-        }
-        if r.max_bounces == 0 || r.max_bounces > 64 {
-            return bad(
-                "render.max_bounces",
-                format!("must be in 1..=64, got {}", r.max_bounces),
-            );
+        // The scene's own rules for samples, bounces and targets; the quick samples by the same.
+        for (sampling, prefix) in [
+            (r.sampling(), "render"),
+            (
+                renderer::scene::RenderSpec {
+                    spp: r.quick.spp,
+                    ..r.sampling()
+                },
+                "render.quick",
+            ),
+        ] {
+            sampling
+                .validate()
+                .map_err(|(key, message)| (format!("{prefix}.{key}"), message))?;
         }
         if !(1..=16).contains(&r.bits) {
             return bad("render.bits", format!("must be in 1..=16, got {}", r.bits));
@@ -488,6 +488,13 @@ mod tests {
                 "spp = ",
                 "centroid_target_px = 0\nspp = ",
                 "render.centroid_target_px",
+            ),
+            ("spp = ", "target = 1.5\nspp = ", "render.target"),
+            ("max_bounces = 3", "max_bounces = 65", "render.max_bounces"),
+            (
+                "quick = { resolution = 256, spp = 4 }",
+                "quick = { resolution = 256, spp = 0 }",
+                "render.quick.spp",
             ),
             ("\"cob\",", "\"nope\",", "methods.run[0]"),
             (
