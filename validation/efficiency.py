@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
 """Equal-error efficiency of render-scene against Mitsuba 3, measured in one run on one machine.
 
-    validation/.venv/bin/python validation/efficiency.py [SCENE.toml...] [--ref-spp 4096]
-        [--spp 64] [--target 0.01] [--ceiling 256] [--threads N] [--out DIR]
+    validation/.venv/bin/python validation/efficiency.py [SCENE.toml...] [--paper-images]
+        [--ref-spp 4096] [--spp 64] [--target 0.01] [--ceiling 256] [--threads N] [--out DIR]
 
 For each scene (default: Itokawa direct at phase 0 and 60°, Lambert and principled; Itokawa and
-67P with three bounces), both renderers render
+67P with three bounces; with `--paper-images` instead three images of the paper study, Bennu
+1-5-5, Itokawa 9-1-1 and 67P 9-1-9 seen along x at the study's setting, their models built by
+`study cube`), both renderers render
 
 - a reference at `--ref-spp` with a seed of its own (each renderer against its own reference:
   what is measured is noise, not the small model differences validation/ already bounds), and
@@ -64,6 +66,58 @@ def scene_copy(src: pathlib.Path, dst: pathlib.Path, name: str, seed: int, targe
     return dst
 
 
+PAPER_SPEC = ROOT / "scenes" / "studies" / "paper.toml"
+PAPER_MODELS = ["1-5-5", "9-1-1", "9-1-9"]
+
+
+def paper_scenes(work: pathlib.Path) -> list[pathlib.Path]:
+    """Scenes of the paper study's x-view images of PAPER_MODELS: the models built by `study
+    cube`, the camera framed as the study frames it (`RenderPlan::distance_in_radii`: the unit
+    bounding sphere spans `frame_fraction` of the width), the rest of its `[render]` as given."""
+    import tomllib
+
+    render = tomllib.loads(PAPER_SPEC.read_text())["render"]
+    cube = work / "paper-cube"
+    subprocess.run(
+        [str(ROOT / "target" / "release" / "study"), "cube", str(PAPER_SPEC), "--out", str(cube),
+         "--only", ",".join(PAPER_MODELS)],
+        check=True, stdout=subprocess.DEVNULL,
+    )
+    t = np.tan(np.radians(0.5 * render["fov_deg"]))
+    distance = float(np.sqrt(1.0 + 1.0 / (render["frame_fraction"] * t) ** 2))
+    brdf = ", ".join(f"{k} = {json.dumps(v)}" for k, v in render["brdf"].items())
+    scenes = []
+    for model in PAPER_MODELS:
+        path = work / f"paper-{model}-x.toml"
+        path.write_text(f"""name = "paper-{model}-x"
+seed = {render["seed"]}
+units = "normalised"
+
+[camera]
+resolution = [{render["resolution"]}, {render["resolution"]}]
+fov_deg = {render["fov_deg"]}
+position = [{distance!r}, 0.0, 0.0]
+look_at_com = true
+up = [0.0, 0.0, 1.0]
+
+[sun]
+phase_deg = {render["phase_deg"]}
+azimuth_deg = {render["azimuth_deg"]}
+irradiance = 1.0
+
+[body]
+mesh = "{(cube / f"{model}.obj").resolve()}"
+brdf = {{ {brdf} }}
+
+[render]
+spp = {render["spp"]}
+max_bounces = {render["max_bounces"]}
+bounce_sampling = "{render["bounce_sampling"]}"
+""")
+        scenes.append(path)
+    return scenes
+
+
 def read_y(path: pathlib.Path) -> np.ndarray:
     import mitsuba as mi
 
@@ -103,6 +157,8 @@ def mitsuba(py, scene, out, spp, seed, threads, repeat=1):
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scenes", nargs="*", default=SCENES)
+    ap.add_argument("--paper-images", action="store_true",
+                    help="the paper study's images of 1-5-5, 9-1-1 and 9-1-9 along x instead")
     ap.add_argument("--ref-spp", type=int, default=4096)
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--target", type=float, default=0.01)
@@ -113,13 +169,16 @@ def main() -> int:
     import mitsuba as mi
 
     mi.set_variant("scalar_rgb")
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "renderer", "--bin", "render-scene",
+                    "-p", "analysis", "--bin", "study"], cwd=ROOT, check=True)
     bin_path = ROOT / "target" / "release" / "render-scene"
     py = pathlib.Path(sys.executable)
     work = a.out or pathlib.Path(tempfile.mkdtemp(prefix="efficiency-"))
     work.mkdir(parents=True, exist_ok=True)
+    scenes = paper_scenes(work) if a.paper_images else a.scenes
     load = os.getloadavg()
     rows = []
-    for s in a.scenes:
+    for s in scenes:
         src = (ROOT / s) if not pathlib.Path(s).is_absolute() else pathlib.Path(s)
         base = src.stem
         d = work / base
