@@ -142,7 +142,7 @@ fn uniform_discs_and_ellipses_every_method_within_005_px() {
     }
 }
 
-/// Closed-form photocentre offsets toward the Sun, in units of R (DESIGN.md).
+/// Closed-form photocentre offsets toward the Sun, in units of R (`docs/design.md`).
 fn cob_offset(alpha: f64) -> f64 {
     let pi = std::f64::consts::PI;
     3.0 * pi / 16.0 * alpha.sin() * (1.0 + alpha.cos()) / (alpha.sin() + (pi - alpha) * alpha.cos())

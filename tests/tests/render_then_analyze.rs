@@ -1,5 +1,5 @@
 //! End to end: the renderer writes a Lambertian sphere's image and sidecar, the analysis reads
-//! them back, and CoB's and IWC's offsets toward the Sun match the closed forms of DESIGN.md
+//! them back, and CoB's and IWC's offsets toward the Sun match the closed forms of `docs/design.md`
 //! (distant observer: the camera is 1,000 radii away), for the radiance EXR and the 8-bit PNG.
 
 use std::f64::consts::PI;

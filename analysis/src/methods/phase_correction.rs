@@ -5,7 +5,7 @@
 //! At phase `α` the centre of brightness of a sphere lies toward the Sun by `Δ = k(α, ρ)·R`,
 //! `R` the apparent radius (pixels) and `ρ` the sphere's angular radius (`tan ρ = R / f`). For a
 //! distant observer (`ρ → 0`) and Lambert's law the offsets are closed forms
-//! (`../shared/DESIGN.md`): CoB `k = (3π/16)·sin α(1 + cos α)/(sin α + (π − α)cos α)`, IWC
+//! (`docs/design.md`): CoB `k = (3π/16)·sin α(1 + cos α)/(sin α + (π − α)cos α)`, IWC
 //! `k = 16[(π − α)sin 2α + 1 − cos 2α]/[15π(1 + cos α)²]`. From 14.3 radii (the paper study's
 //! framing) the visible cap is smaller than a hemisphere and the view direction changes across
 //! the disc, which changes `k` by a few per cent: pixels at high phase. So `k` is computed here
