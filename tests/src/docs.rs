@@ -16,6 +16,11 @@
 //!   capitals without an extension such as `TARGET`) is checked up to the folder before it.
 //!   Quotes and punctuation around a word, and a `:LINE` after it, are not part of the path; a
 //!   path into an ignored or hidden folder is not checked.
+//! * **Cargo commands in code.** On a line of code that runs `cargo`, the package of `-p` /
+//!   `--package` must be a member of the workspace, and the target of `--bin`, `--bench` and
+//!   `--test` one of that package's (of any member's, without `-p`), as Cargo finds them: the
+//!   `[[bin]]`, `[[bench]]`, `[[test]]` tables of its manifest and `src/main.rs`,
+//!   `src/bin/*.rs`, `benches/*.rs`, `tests/*.rs`.
 
 use std::collections::{HashMap, HashSet};
 use std::fmt;
@@ -50,6 +55,7 @@ pub fn check_docs(root: &Path) -> io::Result<Vec<Problem>> {
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .filter(|name| name != ".git" && !ignore.skips(Path::new(name)))
         .collect();
+    let packages = Workspace::read(root)?;
     let mut documents = Vec::new();
     collect_markdown(root, Path::new(""), &ignore, &mut documents)?;
     documents.sort();
@@ -62,6 +68,7 @@ pub fn check_docs(root: &Path) -> io::Result<Vec<Problem>> {
             root,
             ignore: &ignore,
             top_level: &top_level,
+            packages: &packages,
         };
         check_document(&context, doc, &text, &mut anchors, &mut problems)?;
     }
@@ -337,6 +344,166 @@ struct Context<'a> {
     root: &'a Path,
     ignore: &'a Ignore,
     top_level: &'a HashSet<String>,
+    packages: &'a Workspace,
+}
+
+/// The targets Cargo can build or run in one package.
+#[derive(Debug, Default)]
+struct Targets {
+    bins: HashSet<String>,
+    benches: HashSet<String>,
+    tests: HashSet<String>,
+}
+
+/// The workspace's packages by name.
+#[derive(Debug, Default)]
+struct Workspace {
+    packages: HashMap<String, Targets>,
+}
+
+impl Workspace {
+    /// Reads the root manifest's `workspace.members` (or the root package alone) and each
+    /// member's targets.
+    fn read(root: &Path) -> io::Result<Workspace> {
+        let mut workspace = Workspace::default();
+        let manifest = match read_manifest(&root.join("Cargo.toml"))? {
+            Some(manifest) => manifest,
+            None => return Ok(workspace),
+        };
+        let mut members: Vec<PathBuf> = manifest
+            .get("workspace")
+            .and_then(|w| w.get("members"))
+            .and_then(|m| m.as_array())
+            .map(|m| {
+                m.iter()
+                    .filter_map(|v| v.as_str())
+                    .map(PathBuf::from)
+                    .collect()
+            })
+            .unwrap_or_default();
+        if manifest.get("package").is_some() {
+            members.push(PathBuf::new());
+        }
+        for member in members {
+            let dir = root.join(&member);
+            let Some(manifest) = read_manifest(&dir.join("Cargo.toml"))? else {
+                continue;
+            };
+            let Some(name) = manifest
+                .get("package")
+                .and_then(|p| p.get("name"))
+                .and_then(|n| n.as_str())
+            else {
+                continue;
+            };
+            let mut targets = Targets::default();
+            let declared = |table: &str| -> Vec<String> {
+                manifest
+                    .get(table)
+                    .and_then(|t| t.as_array())
+                    .map(|t| {
+                        t.iter()
+                            .filter_map(|t| t.get("name").and_then(|n| n.as_str()))
+                            .map(str::to_string)
+                            .collect()
+                    })
+                    .unwrap_or_default()
+            };
+            targets.bins.extend(declared("bin"));
+            targets.benches.extend(declared("bench"));
+            targets.tests.extend(declared("test"));
+            if dir.join("src/main.rs").is_file() {
+                targets.bins.insert(name.to_string());
+            }
+            targets.bins.extend(rust_files(&dir.join("src/bin"))?);
+            targets.benches.extend(rust_files(&dir.join("benches"))?);
+            targets.tests.extend(rust_files(&dir.join("tests"))?);
+            workspace.packages.insert(name.to_string(), targets);
+        }
+        Ok(workspace)
+    }
+
+    /// What is wrong with a `cargo` command line of a document, if anything.
+    fn check_command(&self, line: &str) -> Vec<String> {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        if !words.contains(&"cargo") || self.packages.is_empty() {
+            return Vec::new();
+        }
+        // `--flag value` or `--flag=value`.
+        let value = |flags: &[&str]| -> Option<&str> {
+            words.iter().enumerate().find_map(|(i, word)| {
+                flags.iter().find_map(|flag| {
+                    if word == flag {
+                        words.get(i + 1).copied()
+                    } else {
+                        word.strip_prefix(flag)?.strip_prefix('=')
+                    }
+                })
+            })
+        };
+        let mut problems = Vec::new();
+        let package = value(&["-p", "--package"]);
+        let candidates: Vec<&Targets> = match package {
+            Some(name) => match self.packages.get(name) {
+                Some(targets) => vec![targets],
+                None => {
+                    problems.push(format!(
+                        "`cargo` command: no package `{name}` in the workspace"
+                    ));
+                    return problems;
+                }
+            },
+            None => self.packages.values().collect(),
+        };
+        let kinds: [(&str, fn(&Targets) -> &HashSet<String>); 3] = [
+            ("--bin", |t| &t.bins),
+            ("--bench", |t| &t.benches),
+            ("--test", |t| &t.tests),
+        ];
+        for (flag, set) in kinds {
+            if let Some(target) = value(&[flag])
+                && !candidates.iter().any(|t| set(t).contains(target))
+            {
+                let place =
+                    package.map_or("the workspace".to_string(), |p| format!("package `{p}`"));
+                problems.push(format!("`cargo` command: {place} has no `{flag} {target}`"));
+            }
+        }
+        problems
+    }
+}
+
+fn read_manifest(path: &Path) -> io::Result<Option<toml::Table>> {
+    let text = match fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(io::Error::new(e.kind(), format!("{}: {e}", path.display()))),
+    };
+    text.parse::<toml::Table>().map(Some).map_err(|e| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{}: {e}", path.display()),
+        )
+    })
+}
+
+/// The stems of the `.rs` files directly in `dir` (none when it does not exist).
+fn rust_files(dir: &Path) -> io::Result<Vec<String>> {
+    let entries = match fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e),
+    };
+    let mut stems = Vec::new();
+    for entry in entries {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e == "rs")
+            && let Some(stem) = path.file_stem()
+        {
+            stems.push(stem.to_string_lossy().into_owned());
+        }
+    }
+    Ok(stems)
 }
 
 fn check_document(
@@ -412,6 +579,9 @@ fn check_document(
     }
 
     for (line, code) in &parsed.code {
+        for problem in context.packages.check_command(code) {
+            report(*line, problem);
+        }
         for word in code.split(|c: char| c.is_whitespace() || c == '=' || c == ',') {
             if let Some(missing) = missing_repository_path(context, word) {
                 report(*line, format!("path `{word}`: {missing} does not exist"));
@@ -481,6 +651,15 @@ mod tests {
         fs::create_dir_all(root.join("out")).unwrap();
         fs::write(root.join(".gitignore"), "/out\n/src/.cache\n").unwrap();
         fs::write(root.join("src/lib.rs"), "").unwrap();
+        fs::create_dir_all(root.join("src/bin")).unwrap();
+        fs::create_dir_all(root.join("benches")).unwrap();
+        fs::write(root.join("src/bin/tool.rs"), "").unwrap();
+        fs::write(root.join("benches/speed.rs"), "").unwrap();
+        fs::write(
+            root.join("Cargo.toml"),
+            "[package]\nname = \"demo\"\n\n[[bench]]\nname = \"speed\"\nharness = false\n",
+        )
+        .unwrap();
         fs::write(root.join("docs/a.md"), a).unwrap();
         fs::write(
             root.join("docs/b.md"),
@@ -506,7 +685,8 @@ mod tests {
                    [the second Speed](b.md#speed-1), [here](#a), [the code](../src/lib.rs), \
                    [a site](https://example.org/x.md) and `src/lib.rs`, `src/*.rs`, \
                    `src/lib.rs:12`, `out/anything`, `src/.cache/x`, `other/file.rs`.\n\n\
-                   ```sh\ncat src/lib.rs \"src/\"\n[not a link](missing.md)\n```\n\
+                   ```sh\ncat src/lib.rs \"src/\"\n[not a link](missing.md)\n\
+                   cargo run -p demo --bin tool -- x\ncargo bench --bench speed\n```\n\
                    Code is not a link: `[x](missing.md)`.\n";
         assert_eq!(messages(doc), Vec::<String>::new());
     }
@@ -544,6 +724,23 @@ mod tests {
             [
                 "docs/a.md:1: path `src/gone.rs`: src/gone.rs does not exist",
                 "docs/a.md:4: path `src/bin/tool`: src/bin/tool does not exist",
+            ]
+        );
+    }
+
+    #[test]
+    fn a_cargo_command_naming_a_missing_package_or_target_fails() {
+        let problems = messages(
+            "```sh\ncargo run -p demo --bin tools\ncargo test --package=other\n```\n\
+             `cargo bench --bench sped` and `cargo test -p demo --test docs`\n",
+        );
+        assert_eq!(
+            problems,
+            [
+                "docs/a.md:2: `cargo` command: package `demo` has no `--bin tools`",
+                "docs/a.md:3: `cargo` command: no package `other` in the workspace",
+                "docs/a.md:5: `cargo` command: the workspace has no `--bench sped`",
+                "docs/a.md:5: `cargo` command: package `demo` has no `--test docs`",
             ]
         );
     }

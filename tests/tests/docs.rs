@@ -1,6 +1,6 @@
-//! The repository's documentation resolves: every relative link in every Markdown file, and
-//! every repository path a document names in code (the rules: [`shapecube_tests::docs`]).
-
+//! The repository's documentation resolves: every relative link in every Markdown file, every
+//! repository path and every `cargo` command a document names in code (the rules:
+//! [`shapecube_tests::docs`]).
 use std::path::Path;
 
 #[test]
@@ -13,7 +13,7 @@ fn every_link_and_path_in_the_docs_resolves() {
     let listing: Vec<String> = problems.iter().map(|p| p.to_string()).collect();
     assert!(
         problems.is_empty(),
-        "{} unresolved links or paths in the docs:\n{}",
+        "{} problems in the docs (links, paths, cargo commands):\n{}",
         problems.len(),
         listing.join("\n")
     );
