@@ -355,6 +355,17 @@ struct Targets {
     tests: HashSet<String>,
 }
 
+impl Targets {
+    /// The targets a Cargo flag (`--bin`, `--bench`, `--test`) selects among.
+    fn of_kind(&self, flag: &str) -> &HashSet<String> {
+        match flag {
+            "--bin" => &self.bins,
+            "--bench" => &self.benches,
+            _ => &self.tests,
+        }
+    }
+}
+
 /// The workspace's packages by name.
 #[derive(Debug, Default)]
 struct Workspace {
@@ -455,14 +466,9 @@ impl Workspace {
             },
             None => self.packages.values().collect(),
         };
-        let kinds: [(&str, fn(&Targets) -> &HashSet<String>); 3] = [
-            ("--bin", |t| &t.bins),
-            ("--bench", |t| &t.benches),
-            ("--test", |t| &t.tests),
-        ];
-        for (flag, set) in kinds {
+        for flag in ["--bin", "--bench", "--test"] {
             if let Some(target) = value(&[flag])
-                && !candidates.iter().any(|t| set(t).contains(target))
+                && !candidates.iter().any(|t| t.of_kind(flag).contains(target))
             {
                 let place =
                     package.map_or("the workspace".to_string(), |p| format!("package `{p}`"));

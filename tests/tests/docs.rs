@@ -1,6 +1,7 @@
 //! The repository's documentation resolves: every relative link in every Markdown file, every
 //! repository path and every `cargo` command a document names in code (the rules:
 //! [`shapecube_tests::docs`]).
+
 use std::path::Path;
 
 #[test]
