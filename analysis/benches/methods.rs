@@ -1,9 +1,12 @@
-//! All four methods on a 1024×1024 image of a lumpy, asteroid-like Lambertian body (overlapping
-//! ellipsoids in closed form, about 360 px across, phase 40°). Target: < 0.3 s for the four.
+//! The methods on a 1024×1024 image of a lumpy, asteroid-like Lambertian body (overlapping
+//! ellipsoids in closed form, about 360 px across, phase 40°). Target: < 0.3 s for the four
+//! default ones; the paper study's six together, sharing one detection per image
+//! (`methods::shared`), against the detection alone.
 
 use std::hint::black_box;
 
 use analysis::methods::{Context, Options, by_name};
+use analysis::segment::detect;
 use analysis::synthetic::{asteroid_lobes, render_lobes};
 use analysis::{Image, Lighting};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -36,12 +39,27 @@ fn scene() -> (Image, Context) {
 
 fn bench(c: &mut Criterion) {
     let (img, ctx) = scene();
+    // Three copies that differ in one corner pixel, taken in turn: more than a thread keeps
+    // (`methods::shared::KEPT`), so that every call finds the facts of its image afresh, as
+    // the first method on a new image does.
+    let variants: Vec<Image> = (0..=analysis::methods::shared::KEPT)
+        .map(|k| {
+            let mut v = img.clone();
+            v.data[0] += k as f32 * 1e-3;
+            v
+        })
+        .collect();
+    let next = std::cell::Cell::new(0usize);
+    let fresh = || {
+        next.set(next.get() + 1);
+        &variants[next.get() % variants.len()]
+    };
     let mut group = c.benchmark_group("asteroid-1024");
     group.sample_size(10);
-    for name in ["cob", "iwc", "cls", "cls-bin", "ef"] {
+    for name in ["cob", "iwc", "cls", "cls-bin", "ef", "ef-trim"] {
         let m = by_name(name, &Options::default()).unwrap();
         group.bench_function(name, |b| {
-            b.iter(|| black_box(m.estimate(black_box(&img), &ctx)))
+            b.iter(|| black_box(m.estimate(black_box(fresh()), &ctx)))
         });
     }
     // A fresh CLS for every image: no cached template spectra, as in a study whose images all
@@ -49,7 +67,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("cls (cold cache)", |b| {
         b.iter(|| {
             let m = by_name("cls", &Options::default()).unwrap();
-            black_box(m.estimate(black_box(&img), &ctx))
+            black_box(m.estimate(black_box(fresh()), &ctx))
         })
     });
     let four: Vec<_> = ["cob", "iwc", "cls", "ef"]
@@ -58,10 +76,27 @@ fn bench(c: &mut Criterion) {
         .collect();
     group.bench_function("all four", |b| {
         b.iter(|| {
+            let img = fresh();
             for m in &four {
-                black_box(m.estimate(black_box(&img), &ctx)).ok();
+                black_box(m.estimate(black_box(img), &ctx)).ok();
             }
         })
+    });
+    // The paper study's six, in its order, on the same image: one detection between them.
+    let six: Vec<_> = ["cob", "iwc", "cls-bin", "ef", "cls", "ef-trim"]
+        .iter()
+        .map(|n| by_name(n, &Options::default()).unwrap())
+        .collect();
+    group.bench_function("paper study's six", |b| {
+        b.iter(|| {
+            let img = fresh();
+            for m in &six {
+                black_box(m.estimate(black_box(img), &ctx)).ok();
+            }
+        })
+    });
+    group.bench_function("detect (what each method repeated before)", |b| {
+        b.iter(|| black_box(detect(black_box(&img))).ok())
     });
     group.finish();
 }

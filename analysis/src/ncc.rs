@@ -302,6 +302,146 @@ impl DirectImage {
         let k = (t.width * t.height) as f64;
         score(num, s2 - s1 * s1 / k, s2, t.norm)
     }
+
+    /// Whether the `w × h` window with top-left pixel `(x0, y0)` lies inside the image.
+    pub fn holds(&self, x0: isize, y0: isize, w: usize, h: usize) -> bool {
+        x0 >= 0
+            && y0 >= 0
+            && x0 as usize + w <= self.image.width
+            && y0 as usize + h <= self.image.height
+    }
+
+    /// Equation 4 at one placement (top-left pixel `(x0, y0)`, the window inside the image:
+    /// [`DirectImage::holds`]) of a [`RunTemplate`]; the same value as [`DirectImage::ncc`] with
+    /// the template's [`ZeroMean`], to rounding.
+    pub fn ncc_runs(&self, t: &RunTemplate, x0: usize, y0: usize) -> f64 {
+        let (s1, s2) = self.sat.window(x0, y0, t.width, t.height);
+        let mut sum = 0.0;
+        if t.binary {
+            for &(j, i0, i1, _) in &t.runs {
+                sum += self.sat.window(x0 + i0, y0 + j, i1 - i0, 1).0;
+            }
+        } else {
+            for &(j, i0, i1, off) in &t.runs {
+                let row = &self.image.row(y0 + j)[x0 + i0..x0 + i1];
+                sum += dot32(row, &t.values[off..off + (i1 - i0)]);
+            }
+        }
+        let k = (t.width * t.height) as f64;
+        score(sum - t.mean * s1, s2 - s1 * s1 / k, s2, t.norm)
+    }
+}
+
+/// A template for direct NCC at chosen placements, kept as the runs of its non-zero pixels
+/// along rows: equation 4's numerator `Σ I·(T − T̄)` is `Σ I·T − T̄·Σ I`, the first sum over the
+/// runs only and the second from the image's summed-area table, so a template whose sphere
+/// covers part of its window (CLS's body window) costs its sphere's pixels, and a binary one
+/// (every non-zero pixel 1) costs one summed-area difference per run.
+#[derive(Debug, Clone)]
+pub struct RunTemplate {
+    pub width: usize,
+    pub height: usize,
+    /// `(row, first column, end column, offset of the first value in `values`)`.
+    runs: Vec<(usize, usize, usize, usize)>,
+    /// The part's pixels, row-major: the runs' values among them.
+    values: Vec<f32>,
+    /// Every non-zero pixel is 1.
+    binary: bool,
+    mean: f64,
+    /// `sqrt(Σ (T − T̄)²)` over the whole template, as [`ZeroMean::norm`].
+    pub norm: f64,
+}
+
+impl RunTemplate {
+    pub fn new(template: &Image) -> Self {
+        Self::from_part(template.clone(), (0, 0), (template.width, template.height))
+    }
+
+    /// The `width × height` template that is 0 outside `part`, whose pixel `(0, 0)` is the
+    /// template's `offset`; the cost goes with the part's size. The mean is the whole
+    /// template's, summed in the same order; the norm adds the pixels outside the part as one
+    /// term (equal to rounding).
+    pub fn from_part(part: Image, offset: (usize, usize), (width, height): (usize, usize)) -> Self {
+        assert!(
+            offset.0 + part.width <= width && offset.1 + part.height <= height,
+            "part outside the template"
+        );
+        let n = (width * height) as f64;
+        let mean = part.data.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let mut zeros = width * height - part.data.len();
+        let mut sum_sq = 0.0;
+        let mut runs = Vec::new();
+        let mut binary = true;
+        let w = part.width;
+        for j in 0..part.height {
+            let row = part.row(j);
+            let mut i = 0;
+            while i < w {
+                let z = i;
+                while i < w && row[i] == 0.0 {
+                    i += 1;
+                }
+                zeros += i - z;
+                let i0 = i;
+                while i < w && row[i] != 0.0 {
+                    let x = row[i] as f64;
+                    binary &= x == 1.0;
+                    sum_sq += (x - mean) * (x - mean);
+                    i += 1;
+                }
+                if i > i0 {
+                    runs.push((j + offset.1, i0 + offset.0, i + offset.0, j * w + i0));
+                }
+            }
+        }
+        sum_sq += zeros as f64 * mean * mean;
+        Self {
+            width,
+            height,
+            runs,
+            values: part.data,
+            binary,
+            mean,
+            norm: sum_sq.sqrt(),
+        }
+    }
+
+    /// Equation 4 at a placement whose image pixels are given one by one (`pixel(a, b)` under
+    /// template pixel `(a, b)`): the slow path, for placements partly outside a
+    /// [`DirectImage`].
+    pub fn ncc_with(&self, pixel: impl Fn(usize, usize) -> f32) -> f64 {
+        let (mut s1, mut s2) = (0.0, 0.0);
+        for b in 0..self.height {
+            for a in 0..self.width {
+                let v = pixel(a, b) as f64;
+                s1 += v;
+                s2 += v * v;
+            }
+        }
+        let mut sum = 0.0;
+        for &(j, i0, i1, off) in &self.runs {
+            for (a, &t) in (i0..i1).zip(&self.values[off..off + (i1 - i0)]) {
+                sum += pixel(a, j) as f64 * t as f64;
+            }
+        }
+        let k = (self.width * self.height) as f64;
+        score(sum - self.mean * s1, s2 - s1 * s1 / k, s2, self.norm)
+    }
+}
+
+/// `Σ a·b` in `f64`, with four independent accumulators (so that it vectorises).
+#[inline]
+fn dot32(a: &[f32], b: &[f32]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] as f64 * y[k] as f64;
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(&x, &y)| x as f64 * y as f64).sum();
+    acc[0] + acc[1] + acc[2] + acc[3] + tail
 }
 
 /// `Σ a·b` with four independent accumulators (so that it vectorises).
@@ -479,6 +619,7 @@ mod tests {
                 let slow = ncc_direct(&img, t);
                 assert_eq!((fast.width, fast.height), (slow.width, slow.height));
                 let zm = ZeroMean::new(t);
+                let rt = RunTemplate::new(t);
                 for y in 0..slow.height {
                     for x in 0..slow.width {
                         let (f, s) = (fast.get(x, y), slow.get(x, y));
@@ -487,8 +628,43 @@ mod tests {
                         assert!((d - s).abs() < 1e-6, "({x},{y}): ncc_at {d} vs {s}");
                         let w = direct.ncc(&zm, x as isize, y as isize);
                         assert!((w - s).abs() < 1e-6, "({x},{y}): DirectImage {w} vs {s}");
+                        let r = direct.ncc_runs(&rt, x, y);
+                        assert!((r - s).abs() < 1e-6, "({x},{y}): runs {r} vs {s}");
+                        let p = rt.ncc_with(|a, b| img.get(x + a, y + b));
+                        assert!((p - s).abs() < 1e-6, "({x},{y}): runs, slow {p} vs {s}");
                     }
                 }
+            }
+            // A binary template with zeros around it (a disc), by its runs.
+            let disc = Image::from_fn(9, 9, |i, j| {
+                ((i as f64 - 4.0).hypot(j as f64 - 4.2) < 3.5) as u8 as f32
+            });
+            let rt = RunTemplate::new(&disc);
+            assert!(rt.binary);
+            // The same disc as a part of a larger template, and that template in full.
+            let big = Image::from_fn(13, 12, |i, j| {
+                if (2..11).contains(&i) && (1..10).contains(&j) {
+                    disc.get(i - 2, j - 1)
+                } else {
+                    0.0
+                }
+            });
+            let (part, whole) = (
+                RunTemplate::from_part(disc.clone(), (2, 1), (13, 12)),
+                RunTemplate::new(&big),
+            );
+            assert!((part.norm - whole.norm).abs() < 1e-12 * whole.norm);
+            for (x, y) in [(0, 0), (5, 7), (24, 17)] {
+                let (a, b) = (direct.ncc_runs(&part, x, y), direct.ncc_runs(&whole, x, y));
+                assert!((a - b).abs() < 1e-12, "({x},{y}): {a} vs {b}");
+            }
+            let zm = ZeroMean::new(&disc);
+            for (x, y) in [(0, 0), (5, 7), (28, 20)] {
+                let (a, b) = (
+                    direct.ncc(&zm, x as isize, y as isize),
+                    direct.ncc_runs(&rt, x, y),
+                );
+                assert!((a - b).abs() < 1e-9, "({x},{y}): {a} vs {b}");
             }
             // The template cut from the image matches itself exactly.
             let (x, y, v) = maps[2].argmax();

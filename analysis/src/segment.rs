@@ -287,7 +287,98 @@ pub fn components(mask: &[bool], width: usize, height: usize) -> Vec<Component> 
 }
 
 /// Like [`components`], also returning the label image (0 = not in the mask, else `label`).
+///
+/// Labels are numbered in raster order of each component's first pixel. The mask is read as
+/// row runs, joined across rows by union–find (8-connectivity: runs on adjacent rows touch when
+/// they overlap or meet at a corner), so the cost goes with the number of runs, not of pixels.
 pub fn label_components(mask: &[bool], width: usize, height: usize) -> (Vec<u32>, Vec<Component>) {
+    assert_eq!(mask.len(), width * height, "mask size");
+    // Runs `[x0, x1)` of row `y`, in raster order; `row_start[y]` indexes the first of row `y`.
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    let mut row_start = Vec::with_capacity(height + 1);
+    for y in 0..height {
+        row_start.push(runs.len());
+        let row = &mask[y * width..(y + 1) * width];
+        let mut x = 0;
+        while x < width {
+            if !row[x] {
+                x += 1;
+                continue;
+            }
+            let x0 = x;
+            while x < width && row[x] {
+                x += 1;
+            }
+            runs.push((y, x0, x));
+        }
+    }
+    row_start.push(runs.len());
+    fn find(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    let mut parent: Vec<usize> = (0..runs.len()).collect();
+    for y in 1..height {
+        let (mut p, p_end) = (row_start[y - 1], row_start[y]);
+        for r in row_start[y]..row_start[y + 1] {
+            let (_, x0, x1) = runs[r];
+            // Previous-row runs ending before x0 − 1 touch neither this run nor later ones.
+            while p < p_end && runs[p].2 < x0 {
+                p += 1;
+            }
+            let mut q = p;
+            while q < p_end && runs[q].1 <= x1 {
+                let (a, b) = (find(&mut parent, r), find(&mut parent, q));
+                if a != b {
+                    // The root is the earlier run, so that a root is its set's first run.
+                    let (lo, hi) = (a.min(b), a.max(b));
+                    parent[hi] = lo;
+                }
+                q += 1;
+            }
+        }
+    }
+    let mut labels = vec![0u32; mask.len()];
+    let mut comps: Vec<Component> = Vec::new();
+    let mut label_of_root = vec![0u32; runs.len()];
+    for (r, &(y, x0, x1)) in runs.iter().enumerate() {
+        let root = find(&mut parent, r);
+        if label_of_root[root] == 0 {
+            comps.push(Component {
+                label: comps.len() as u32 + 1,
+                area: 0,
+                bbox: BBox {
+                    x0: usize::MAX,
+                    y0: usize::MAX,
+                    x1: 0,
+                    y1: 0,
+                },
+            });
+            label_of_root[root] = comps.len() as u32;
+        }
+        let label = label_of_root[root];
+        let c = &mut comps[label as usize - 1];
+        c.area += x1 - x0;
+        c.bbox.x0 = c.bbox.x0.min(x0);
+        c.bbox.y0 = c.bbox.y0.min(y);
+        c.bbox.x1 = c.bbox.x1.max(x1);
+        c.bbox.y1 = c.bbox.y1.max(y + 1);
+        labels[y * width + x0..y * width + x1].fill(label);
+    }
+    (labels, comps)
+}
+
+/// [`label_components`] by a flood fill from each unlabelled pixel: the reference the run-based
+/// labelling is tested against.
+#[cfg(test)]
+fn label_components_flood(
+    mask: &[bool],
+    width: usize,
+    height: usize,
+) -> (Vec<u32>, Vec<Component>) {
     let mut labels = vec![0u32; mask.len()];
     let mut comps = Vec::new();
     let mut stack = Vec::new();
@@ -424,6 +515,29 @@ mod tests {
             },
         );
         assert!(t > 10.0 && t < 200.0, "{t}");
+    }
+
+    #[test]
+    fn run_labelling_matches_flood_fill() {
+        // Random masks of several densities (specks, touching corners, U shapes joined late).
+        let mut state = 99u64;
+        for (w, h, density) in [(37, 23, 0.3), (64, 64, 0.55), (13, 51, 0.7), (1, 9, 0.5)] {
+            let mask: Vec<bool> = (0..w * h)
+                .map(|_| {
+                    state = state
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    ((state >> 33) as f64 / (1u64 << 31) as f64) < density
+                })
+                .collect();
+            let (labels, comps) = label_components(&mask, w, h);
+            let (want_labels, want) = label_components_flood(&mask, w, h);
+            assert_eq!(labels, want_labels, "{w}x{h} at {density}");
+            assert_eq!(comps.len(), want.len());
+            for (a, b) in comps.iter().zip(&want) {
+                assert_eq!((a.label, a.area, a.bbox), (b.label, b.area, b.bbox));
+            }
+        }
     }
 
     #[test]

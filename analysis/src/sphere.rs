@@ -30,16 +30,23 @@ pub enum Projection {
     Perspective { f_px: f64 },
 }
 
-/// Lambert reflectance at the image-plane offset `(x, y)` px from the centre's projection of a
-/// sphere whose limb has radius `radius` px, or `None` off the disc.
+/// Lambert reflectance at the image-plane offset `(x, y)` px (`d2 = x·x + y·y`) from the
+/// centre's projection of a sphere whose limb has radius `radius` px, or `None` off the disc.
 #[inline]
-fn lambert_at(x: f64, y: f64, radius: f64, projection: Projection, sun: &[f64; 3]) -> Option<f64> {
+fn lambert_at_d2(
+    x: f64,
+    y: f64,
+    d2: f64,
+    radius: f64,
+    projection: Projection,
+    sun: &[f64; 3],
+) -> Option<f64> {
     match projection {
         Projection::Orthographic => lambert_unit(x / radius, y / radius, sun),
         Projection::Perspective { f_px } => {
             // Unit sphere at distance D on the axis, with angular radius asin(1/D) = atan(r/f).
             let dist = (radius * radius + f_px * f_px).sqrt() / radius;
-            let norm = (x * x + y * y + f_px * f_px).sqrt();
+            let norm = (d2 + f_px * f_px).sqrt();
             let (dx, dy, dz) = (x / norm, y / norm, f_px / norm);
             // Ray t·d meets |p − (0, 0, D)| = 1 at t = D·dz − sqrt(1 − D²(dx² + dy²)); written
             // without the cancellation of D² − (D·dz)² for a distant sphere.
@@ -99,8 +106,8 @@ pub fn lambert_sphere_seen(
     img
 }
 
-/// Like [`lambert_sphere_seen`], drawing into an existing image (overwriting only the disc's
-/// pixels).
+/// Like [`lambert_sphere_seen`], drawing into an existing image (overwriting only the pixels
+/// of the disc's box).
 pub fn render_into(
     img: &mut Image,
     cu: f64,
@@ -110,32 +117,152 @@ pub fn render_into(
     lighting: &Lighting,
     supersample: usize,
 ) {
-    let sun = lighting.sun_camera();
-    let n = supersample.max(1);
-    let band = 1.5;
-    let j0 = (cv - radius - 1.0).floor().max(0.0) as usize;
-    let j1 = ((cv + radius + 1.0).ceil().max(0.0) as usize).min(img.height);
-    let i0 = (cu - radius - 1.0).floor().max(0.0) as usize;
-    let i1 = ((cu + radius + 1.0).ceil().max(0.0) as usize).min(img.width);
+    let rect = disc_box(img.width, img.height, cu, cv, radius);
+    let sphere = Sphere {
+        cu,
+        cv,
+        radius,
+        projection,
+        sun: lighting.sun_camera(),
+        supersample: supersample.max(1),
+    };
     let width = img.width;
-    for j in j0..j1 {
-        for i in i0..i1 {
-            let (x, y) = (i as f64 + 0.5 - cu, j as f64 + 0.5 - cv);
-            let d = (x * x + y * y).sqrt();
-            let value = if (d - radius).abs() <= band {
-                let mut acc = 0.0;
-                for sj in 0..n {
-                    let yy = y - 0.5 + (sj as f64 + 0.5) / n as f64;
-                    for si in 0..n {
-                        let xx = x - 0.5 + (si as f64 + 0.5) / n as f64;
-                        acc += lambert_at(xx, yy, radius, projection, &sun).unwrap_or(0.0);
-                    }
+    sphere.render(&mut img.data, width, (0, 0), rect);
+}
+
+/// The part of [`lambert_sphere_seen`]'s `width × height` image that the sphere can light: the
+/// pixels of the disc's box (the same values), and the box's top-left pixel. Every pixel
+/// outside the box is 0.
+#[allow(clippy::too_many_arguments)]
+pub fn lambert_sphere_box(
+    width: usize,
+    height: usize,
+    cu: f64,
+    cv: f64,
+    radius: f64,
+    projection: Projection,
+    lighting: &Lighting,
+    supersample: usize,
+) -> (Image, (usize, usize)) {
+    let rect = disc_box(width, height, cu, cv, radius);
+    let (i0, i1, j0, j1) = rect;
+    let mut img = Image::zeros(i1.saturating_sub(i0), j1.saturating_sub(j0));
+    let sphere = Sphere {
+        cu,
+        cv,
+        radius,
+        projection,
+        sun: lighting.sun_camera(),
+        supersample: supersample.max(1),
+    };
+    let stride = img.width;
+    sphere.render(&mut img.data, stride, (i0, j0), rect);
+    (img, (i0, j0))
+}
+
+/// Columns `i0..i1` and rows `j0..j1` of a `width × height` image holding the disc of `radius`
+/// centred at `(cu, cv)` and a pixel around it.
+fn disc_box(
+    width: usize,
+    height: usize,
+    cu: f64,
+    cv: f64,
+    radius: f64,
+) -> (usize, usize, usize, usize) {
+    let j0 = (cv - radius - 1.0).floor().max(0.0) as usize;
+    let j1 = ((cv + radius + 1.0).ceil().max(0.0) as usize).min(height);
+    let i0 = (cu - radius - 1.0).floor().max(0.0) as usize;
+    let i1 = ((cu + radius + 1.0).ceil().max(0.0) as usize).min(width);
+    (i0, i1, j0, j1)
+}
+
+/// A sphere to render: centre and limb radius in pixels, projection, Sun in the camera frame.
+struct Sphere {
+    cu: f64,
+    cv: f64,
+    radius: f64,
+    projection: Projection,
+    sun: [f64; 3],
+    supersample: usize,
+}
+
+impl Sphere {
+    /// Renders the pixels `(i, j)` of `rect = (i0, i1, j0, j1)` into `out[(j − oy)·stride + i − ox]`.
+    fn render(
+        &self,
+        out: &mut [f32],
+        stride: usize,
+        origin: (usize, usize),
+        rect: (usize, usize, usize, usize),
+    ) {
+        let (radius, sun) = (self.radius, &self.sun);
+        // One loop per projection, so that the reflectance inlines without a branch on it.
+        match self.projection {
+            Projection::Orthographic => self.render_with(out, stride, origin, rect, |x, y, d2| {
+                lambert_at_d2(x, y, d2, radius, Projection::Orthographic, sun)
+            }),
+            Projection::Perspective { f_px } => {
+                self.render_with(out, stride, origin, rect, |x, y, d2| {
+                    lambert_at_d2(x, y, d2, radius, Projection::Perspective { f_px }, sun)
+                })
+            }
+        }
+    }
+
+    /// [`Sphere::render`] with the reflectance `lambert(x, y, x² + y²)` at an offset from the
+    /// centre.
+    #[inline(always)]
+    fn render_with(
+        &self,
+        out: &mut [f32],
+        stride: usize,
+        (ox, oy): (usize, usize),
+        (i0, i1, j0, j1): (usize, usize, usize, usize),
+        lambert: impl Fn(f64, f64, f64) -> Option<f64>,
+    ) {
+        let (cu, cv, radius) = (self.cu, self.cv, self.radius);
+        let n = self.supersample;
+        let band = 1.5;
+        // Squared distances surely inside the band's inner edge or beyond its outer edge
+        // (margins far above rounding); only between them is the distance itself compared with
+        // the band. Beyond the outer edge the pixel centre is off the disc: 0.
+        let (inner, outer) = (radius - band, radius + band);
+        let surely_inner = if inner > 0.0 {
+            inner * inner * (1.0 - 1e-9)
+        } else {
+            -1.0
+        };
+        let surely_outer = outer * outer * (1.0 + 1e-9);
+        if i1 <= i0 {
+            return;
+        }
+        for j in j0..j1 {
+            let y = j as i64 as f64 + 0.5 - cv;
+            let start = (j - oy) * stride + i0 - ox;
+            let row = &mut out[start..start + (i1 - i0)];
+            for (slot, i) in row.iter_mut().zip(i0..i1) {
+                let x = i as i64 as f64 + 0.5 - cu;
+                let d2 = x * x + y * y;
+                if d2 > surely_outer {
+                    *slot = 0.0;
+                    continue;
                 }
-                acc / (n * n) as f64
-            } else {
-                lambert_at(x, y, radius, projection, &sun).unwrap_or(0.0)
-            };
-            img.data[j * width + i] = value as f32;
+                let in_band = d2 >= surely_inner && (d2.sqrt() - radius).abs() <= band;
+                let value = if in_band {
+                    let mut acc = 0.0;
+                    for sj in 0..n {
+                        let yy = y - 0.5 + (sj as f64 + 0.5) / n as f64;
+                        for si in 0..n {
+                            let xx = x - 0.5 + (si as f64 + 0.5) / n as f64;
+                            acc += lambert(xx, yy, xx * xx + yy * yy).unwrap_or(0.0);
+                        }
+                    }
+                    acc / (n * n) as f64
+                } else {
+                    lambert(x, y, d2).unwrap_or(0.0)
+                };
+                *slot = value as f32;
+            }
         }
     }
 }
@@ -155,6 +282,31 @@ mod tests {
         let img = lambert_sphere(64, 64, 32.0, 32.0, 20.0, &Lighting::new(0.0, 0.0), 4);
         assert!((img.get(31, 31) - 1.0).abs() < 0.01);
         assert!(img.get(51, 31) < 0.35);
+    }
+
+    #[test]
+    fn box_render_is_the_full_render() {
+        let l = Lighting::new(35.0, 120.0);
+        for (cu, cv, r, p) in [
+            (40.3, 37.9, 20.0, Projection::Orthographic),
+            (40.3, 37.9, 20.0, Projection::Perspective { f_px: 300.0 }),
+            (5.2, 70.6, 12.5, Projection::Perspective { f_px: 900.0 }),
+        ] {
+            let full = lambert_sphere_seen(80, 76, cu, cv, r, p, &l, 4);
+            let (part, (x0, y0)) = lambert_sphere_box(80, 76, cu, cv, r, p, &l, 4);
+            for j in 0..full.height {
+                for i in 0..full.width {
+                    let inside =
+                        (x0..x0 + part.width).contains(&i) && (y0..y0 + part.height).contains(&j);
+                    let want = if inside {
+                        part.get(i - x0, j - y0)
+                    } else {
+                        0.0
+                    };
+                    assert_eq!(full.get(i, j).to_bits(), want.to_bits(), "({i}, {j})");
+                }
+            }
+        }
     }
 
     #[test]

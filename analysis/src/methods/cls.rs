@@ -60,20 +60,39 @@
 //! (1,8,2) is below our CoB's error there (6.9 / 5.8 / 4.1 px), so the remaining difference
 //! lies in the models or the truth, not in CLS.
 
+//!
+//! # Cost
+//!
+//! On the paper study's 1024² images most of CLS's time is the fine stage: about ten
+//! full-resolution templates per image, each rendered and then scored at a few dozen
+//! placements. The templates are rendered over the sphere's box only (the body window around it
+//! is 0: [`lambert_sphere_box`]) and kept as runs of non-zero pixels ([`RunTemplate`]), so a
+//! score costs the sphere's pixels (grey) or one summed-area difference per run (binary), the
+//! window's own sums coming from a summed-area table of a crop around the body; the compared
+//! image is read from the frame where the crop does not reach, never built in full. Over the
+//! 27 images of nine cube models (spp 4), this moved `cls` by at most 2·10⁻⁶ px (rounding), and
+//! `cls-bin` by at most 0.014 px on 4 of them (≤ 10⁻¹¹ px on the others): with both images binary
+//! the numerator is now an exact count, so placements of equal overlap score exactly equal and
+//! the last of the equal best in the window's order wins (as `max_by` picks), where rounding noise of the summation chose
+//! before. The errors (CEE) of `cls-bin` are several pixels, and the choice among equal scores
+//! is arbitrary in both forms.
+
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
+use super::shared;
 use super::{Context, Estimate, Method};
 use crate::error::Refusal;
 use crate::image_io::Image;
 use crate::lighting::Lighting;
 use crate::ncc::{
-    DirectImage, PreparedImage, PreparedTemplate, ZeroMean, ncc_maps, parabola_vertex, refine_peak,
+    DirectImage, PreparedImage, PreparedTemplate, RunTemplate, ncc_maps, parabola_vertex,
+    refine_peak,
 };
-use crate::segment::{BBox, detect, otsu_threshold};
-use crate::sphere::{Projection, lambert_sphere_seen};
+use crate::segment::{BBox, otsu_threshold};
+use crate::sphere::{Projection, lambert_sphere_box, lambert_sphere_seen};
 
 /// Grey-level or binarised correlation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -229,7 +248,8 @@ impl Method for Cls {
     }
 
     fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate, Refusal> {
-        let det = detect(image)?;
+        let facts = shared::facts(image);
+        let det = facts.detection()?;
         let lighting = ctx.lighting.ok_or(Refusal::MissingLighting)?;
         let delta = lighting.lit_fraction();
         if delta < 1e-3 {
@@ -249,18 +269,16 @@ impl Method for Cls {
             x1: (det.bbox.x1 + margin).min(image.width),
             y1: (det.bbox.y1 + margin).min(image.height),
         };
-        let otsu = otsu_threshold(image, region);
         // Binarised templates are cut at the same fraction of their bright level (the 99th
         // percentile of the lit pixels, robust to noise in the peak) as the image is.
         let cut = match self.config.threshold {
-            Threshold::Otsu => otsu,
+            Threshold::Otsu => otsu_threshold(image, region),
             Threshold::Silhouette => det.detect_threshold,
         };
         let level = (self.mode == Mode::Binary).then(|| {
-            let lit: Vec<f32> = (region.y0..region.y1)
+            let lit = (region.y0..region.y1)
                 .flat_map(|j| image.row(j)[region.x0..region.x1].iter().copied())
-                .filter(|&x| x > det.detect_threshold)
-                .collect();
+                .filter(|&x| x > det.detect_threshold);
             (((cut - bg) / (bright_level(lit) - bg)) as f64).max(0.0)
         });
         // Crop with room for the largest template anywhere over the body (and a walk around it);
@@ -279,17 +297,15 @@ impl Method for Cls {
             det.bbox.width() + 2 * margin as usize,
             det.bbox.height() + 2 * margin as usize,
         );
-        let work = Image::from_fn(ww, wh, |i, j| {
-            let (x, y) = (i as isize + ox, j as isize + oy);
-            if x < 0 || y < 0 || x as usize >= image.width || y as usize >= image.height {
-                return 0.0;
-            }
-            let v = image.get(x as usize, y as usize);
-            match self.mode {
-                Mode::Grey => v - bg,
-                Mode::Binary => (v > cut) as u8 as f32,
-            }
-        });
+        let work = Work {
+            image,
+            mode: self.mode,
+            background: bg,
+            cut,
+            origin: (ox, oy),
+            width: ww,
+            height: wh,
+        };
 
         // Coarse search over placements and radii.
         let s = ((r0 / COARSE_RADIUS).round() as usize).max(1);
@@ -301,7 +317,7 @@ impl Method for Cls {
         let cx1 = det.bbox.x1.div_ceil(s) as isize + half_c + 1;
         let cy1 = det.bbox.y1.div_ceil(s) as isize + half_c + 1;
         let size = ((cx1 - cx0) as usize, (cy1 - cy0) as usize);
-        let coarse = downsample(&work, (ox, oy), s, (cx0, cy0), size);
+        let coarse = downsample(&work, s, (cx0, cy0), size);
         let prepared = PreparedImage::new(&coarse);
         let quant = |x: f64| (x * 1e4).round() as i64;
         // With a known focal length the templates are seen in perspective (on the boresight).
@@ -374,8 +390,21 @@ impl Method for Cls {
                 (bx.max(by) + BODY_MARGIN).ceil() as isize
             }
         };
+        // The placements the fine search is expected to visit (a larger sphere's window, a walk
+        // of a few pixels) read a crop of the compared image with its summed-area tables; any
+        // other reads the image itself, more slowly.
+        let reach = body_half.max((1.25 * radius + 3.0).ceil() as isize) + FINE_WALK;
+        let crop = (
+            u.floor() as isize - reach - ox,
+            v.floor() as isize - reach - oy,
+        );
+        let side = 2 * reach as usize + 1;
         let fine = Fine {
-            work: DirectImage::new(work),
+            direct: DirectImage::new(Image::from_fn(side, side, |i, j| {
+                work.get(crop.0 + i as isize, crop.1 + j as isize)
+            })),
+            crop,
+            work,
             body_half,
             origin: (ox, oy),
             projection,
@@ -401,36 +430,101 @@ impl Method for Cls {
     }
 }
 
+/// How far (px) the fine search is expected to move its placements: the crop it reads quickly.
+const FINE_WALK: isize = 24;
+
+/// The compared image (background removed, or binarised) over the work area: pixel `(i, j)` is
+/// the image's absolute pixel `(i + origin.0, j + origin.1)`; pixels beyond the image, or beyond
+/// the `width × height` work area, are 0.
+struct Work<'a> {
+    image: &'a Image,
+    mode: Mode,
+    background: f32,
+    /// The binarisation level ([`Mode::Binary`]).
+    cut: f32,
+    origin: (isize, isize),
+    width: usize,
+    height: usize,
+}
+
+impl Work<'_> {
+    #[inline]
+    fn get(&self, i: isize, j: isize) -> f32 {
+        if i < 0 || j < 0 || i as usize >= self.width || j as usize >= self.height {
+            return 0.0;
+        }
+        let (x, y) = (i + self.origin.0, j + self.origin.1);
+        if x < 0 || y < 0 || x as usize >= self.image.width || y as usize >= self.image.height {
+            return 0.0;
+        }
+        self.value(self.image.get(x as usize, y as usize))
+    }
+
+    #[inline]
+    fn value(&self, v: f32) -> f32 {
+        match self.mode {
+            Mode::Grey => v - self.background,
+            Mode::Binary => (v > self.cut) as u8 as f32,
+        }
+    }
+}
+
 /// Background margin around the body's box in the body window, in pixels.
 pub const BODY_MARGIN: f64 = 16.0;
 
 /// Quantile of the lit pixels used as their bright level.
 const BRIGHT_QUANTILE: f64 = 0.99;
 
-/// The [`BRIGHT_QUANTILE`] quantile of `values` (0 when empty).
-fn bright_level(mut values: Vec<f32>) -> f32 {
-    if values.is_empty() {
+/// The [`BRIGHT_QUANTILE`] quantile of `values` (0 when empty): the value of rank
+/// `⌊0.99 n⌋` (from 0) in `f32::total_cmp` order.
+///
+/// Found by a histogram of the top 16 bits of the values' order-preserving keys and a selection
+/// among the values of the bin holding that rank (one bin is about 1/128 of an octave wide):
+/// the same value as selecting over all of them, in two passes.
+fn bright_level(values: impl Iterator<Item = f32> + Clone) -> f32 {
+    // Negative values: all bits flipped; others: the sign bit set.
+    let key = |x: f32| {
+        let b = x.to_bits();
+        b ^ (((b as i32) >> 31) as u32 | 0x8000_0000)
+    };
+    let mut hist = vec![0u32; 1 << 16];
+    let mut n = 0usize;
+    for x in values.clone() {
+        hist[(key(x) >> 16) as usize] += 1;
+        n += 1;
+    }
+    if n == 0 {
         return 0.0;
     }
-    let k = ((BRIGHT_QUANTILE * values.len() as f64) as usize).min(values.len() - 1);
-    *values.select_nth_unstable_by(k, f32::total_cmp).1
+    let k = ((BRIGHT_QUANTILE * n as f64) as usize).min(n - 1);
+    let (mut below, mut bin) = (0usize, 0u32);
+    for (b, &c) in hist.iter().enumerate() {
+        if below + c as usize > k {
+            bin = b as u32;
+            break;
+        }
+        below += c as usize;
+    }
+    let mut in_bin: Vec<f32> = values.filter(|&x| key(x) >> 16 == bin).collect();
+    *in_bin.select_nth_unstable_by(k - below, f32::total_cmp).1
 }
 
 /// Sets template pixels to 1 above `level` times the bright level of its lit pixels, else 0.
 fn binarise_template(t: &mut Image, level: f64) {
-    let bright = bright_level(t.data.iter().copied().filter(|&x| x > 0.0).collect());
+    let bright = bright_level(t.data.iter().copied().filter(|&x| x > 0.0));
     let cut = (level * bright as f64) as f32;
     for x in &mut t.data {
         *x = (*x > cut) as u8 as f32;
     }
 }
 
-/// The `width × height` image of `s × s` block means whose block `(0, 0)` starts at absolute
-/// pixel `(s·x0, s·y0)`; `image`'s pixel `(0, 0)` is absolute `origin`, and pixels outside it
-/// read as 0.
+/// The `width × height` image of `s × s` block means of `work` whose block `(0, 0)` starts at
+/// absolute pixel `(s·x0, s·y0)`.
+///
+/// Only the pixels inside the image are read (the others are 0, and adding 0 changes no sum),
+/// row by row in the order of the blocks.
 fn downsample(
-    image: &Image,
-    origin: (isize, isize),
+    work: &Work,
     s: usize,
     (x0, y0): (isize, isize),
     (width, height): (usize, usize),
@@ -438,18 +532,30 @@ fn downsample(
     let mut out = Image::zeros(width, height);
     let norm = 1.0 / (s * s) as f32;
     let si = s as isize;
+    let (ox, oy) = work.origin;
+    let image = work.image;
+    // Work columns that hold image pixels: inside the work area and inside the image.
+    let (wx0, wx1) = (
+        (-ox).max(0),
+        (work.width as isize).min(image.width as isize - ox),
+    );
     for j in 0..height {
         for b in 0..si {
-            let y = (y0 + j as isize) * si + b - origin.1;
-            if y < 0 || y as usize >= image.height {
+            let y = (y0 + j as isize) * si + b - oy;
+            if y < 0 || y as usize >= work.height || y + oy < 0 || (y + oy) as usize >= image.height
+            {
                 continue;
             }
-            let row = image.row(y as usize);
+            let row = image.row((y + oy) as usize);
             for i in 0..width {
-                let xs = (x0 + i as isize) * si - origin.0;
+                let xs = (x0 + i as isize) * si - ox;
+                let (a, e) = (xs.max(wx0), (xs + si).min(wx1));
+                if a >= e {
+                    continue;
+                }
                 let mut acc = 0.0;
-                for x in xs.max(0)..(xs + si).min(image.width as isize) {
-                    acc += row[x as usize];
+                for x in a..e {
+                    acc += work.value(row[(x + ox) as usize]);
                 }
                 out.data[j * width + i] += acc * norm;
             }
@@ -461,8 +567,11 @@ fn downsample(
 /// The full-resolution stage: direct NCC over small windows of placements, with templates
 /// rendered at the current sub-pixel centre.
 struct Fine<'a> {
-    /// The compared image (a crop), whose pixel `(0, 0)` is the absolute pixel `origin`.
-    work: DirectImage,
+    /// The compared image, whose pixel `(0, 0)` is the absolute pixel `origin`.
+    work: Work<'a>,
+    /// A crop of `work` with its summed-area tables: its pixel `(0, 0)` is `work`'s `crop`.
+    direct: DirectImage,
+    crop: (isize, isize),
     /// The smallest half-side of the template window (0: the sphere and 3 px).
     body_half: isize,
     origin: (isize, isize),
@@ -474,10 +583,11 @@ struct Fine<'a> {
 
 impl Fine<'_> {
     /// The zero-mean template of `radius` with its sphere centre at `(half + fu, half + fv)`.
-    fn template(&self, radius: f64, fu: f64, fv: f64) -> (ZeroMean, isize) {
+    fn template(&self, radius: f64, fu: f64, fv: f64) -> (RunTemplate, isize) {
         let half = ((radius + 3.0).ceil() as isize).max(self.body_half);
         let size = 2 * half as usize + 1;
-        let mut t = lambert_sphere_seen(
+        // The sphere's box of the template: every pixel beyond it is 0.
+        let (mut t, offset) = lambert_sphere_box(
             size,
             size,
             half as f64 + fu,
@@ -490,7 +600,17 @@ impl Fine<'_> {
         if let Some(level) = self.binary {
             binarise_template(&mut t, level);
         }
-        (ZeroMean::new(&t), half)
+        (RunTemplate::from_part(t, offset, (size, size)), half)
+    }
+
+    /// Equation 4 for template `t` placed with its top-left pixel on `work`'s pixel `(x0, y0)`.
+    fn ncc(&self, t: &RunTemplate, x0: isize, y0: isize) -> f64 {
+        let (cx, cy) = (x0 - self.crop.0, y0 - self.crop.1);
+        if self.direct.holds(cx, cy, t.width, t.height) {
+            self.direct.ncc_runs(t, cx as usize, cy as usize)
+        } else {
+            t.ncc_with(|a, b| self.work.get(x0 + a as isize, y0 + b as isize))
+        }
     }
 
     /// The NCC-best centre near `(u, v)` for `radius`: a `(2k+1)²` window of placements
@@ -511,7 +631,7 @@ impl Fine<'_> {
                 .collect();
             let values: Vec<f64> = todo
                 .par_iter()
-                .map(|&(dx, dy)| self.work.ncc(&t, bx + dx, by + dy))
+                .map(|&(dx, dy)| self.ncc(&t, bx + dx, by + dy))
                 .collect();
             cache.extend(todo.into_iter().zip(values));
         };

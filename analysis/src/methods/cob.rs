@@ -4,7 +4,7 @@
 //! The background `b` ([`Background`]):
 //!
 //! * measured (the default, `cob`): `b` is the frame's background level (median of its rim,
-//!   [`crate::segment::stats`]) and only the body's pixels count ([`body_mask`]: the detected
+//!   [`crate::segment::stats`]) and only the body's pixels count ([`body_mask`](crate::segment::body_mask): the detected
 //!   body grown through the pixels above `b + 3σ`). Noise clipped at zero (dark current, read
 //!   noise) has a positive mean: weighting the whole frame pulls the centroid toward the frame
 //!   centre (a phase-90° sphere of radius 46 px: 27.1 px from the centre of mass without noise,
@@ -16,7 +16,6 @@
 use super::{Context, Estimate, Method};
 use crate::error::Refusal;
 use crate::image_io::{Image, centre_of_brightness};
-use crate::segment::{body_mask, detect};
 
 /// What CoB and IWC subtract before weighting.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -81,12 +80,10 @@ pub(crate) fn weighted_centroid(
     background: Background,
     power: i32,
 ) -> Result<Estimate, Refusal> {
-    let det = detect(image)?;
+    let facts = super::shared::facts(image);
+    let det = facts.detection()?;
     let (bg, mask) = match background {
-        Background::Measured => (
-            Some(det.stats.background as f64),
-            Some(body_mask(image, &det)),
-        ),
+        Background::Measured => (Some(det.stats.background as f64), Some(facts.body_mask()?)),
         Background::Fixed(t) => (Some(t as f64), None),
         Background::Raw => (None, None),
     };

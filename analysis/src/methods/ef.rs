@@ -44,11 +44,12 @@
 //!    robust standard deviations from it, up to 6 rounds. Trimming is not in the paper: on real
 //!    shapes it discards 15–26 % of the boundary and gives EF's worst errors.
 
+use super::shared::{Facts, MemoKey};
 use super::{Context, Estimate, Method};
 use crate::ellipse::{Ellipse, fit_ellipse, refine_geometric};
 use crate::error::Refusal;
 use crate::image_io::Image;
-use crate::segment::{BBox, detect, grow, label_components, otsu_threshold};
+use crate::segment::{BBox, grow, label_components, otsu_threshold};
 
 /// Cosine of the widest angle between a kept limb point's outward normal and the Sun direction.
 const MIN_SUN_COS: f64 = 0.17; // 80°
@@ -197,8 +198,32 @@ impl Ef {
     }
 
     /// The sub-pixel outline points of the body, lit limb only when the lighting is known.
+    ///
+    /// They depend only on the image, the threshold and the lighting, so they are found once
+    /// per image for every EF form ([`super::shared`]).
     pub fn limb_points(&self, image: &Image, ctx: &Context) -> Result<Vec<EdgePoint>, Refusal> {
-        let det = detect(image)?;
+        let facts = super::shared::facts(image);
+        let lighting = ctx.lighting.map_or([u64::MAX; 2], |l| {
+            [l.phase_deg.to_bits(), l.azimuth_deg.to_bits()]
+        });
+        let key = MemoKey {
+            what: "ef limb points",
+            params: vec![
+                self.threshold.map_or(u64::MAX, |t| t.to_bits() as u64),
+                lighting[0],
+                lighting[1],
+            ],
+        };
+        facts
+            .memo(key, || self.find_limb_points(&facts, ctx))
+            .as_ref()
+            .clone()
+    }
+
+    /// [`Ef::limb_points`], computed.
+    fn find_limb_points(&self, facts: &Facts, ctx: &Context) -> Result<Vec<EdgePoint>, Refusal> {
+        let image = facts.image();
+        let det = facts.detection()?;
         let bg = det.stats.background;
         let pad = 3;
         let region = BBox {
@@ -485,6 +510,11 @@ pub const PROFILE: usize = 7;
 ///
 /// `slant` is the tangent of the angle between the edge normal and the scan line: each pixel then
 /// averages the profile over edge positions `e ± slant/2` across its height.
+///
+/// Each misfit evaluation computes the half powers at the pixel boundaries once, for the two
+/// pixels that share each boundary (was twice, and four times for the unslanted profile). The
+/// arguments are rounded in another order (`e − (j+1)` for `(e − j) − 1`): over 27 images of
+/// nine cube models (spp 4) `ef` moved by at most 1.3·10⁻⁶ px, `ef-trim` by 7·10⁻⁸ px.
 pub fn limb_edge(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
     // Pixel means over [s−1, s] of the step, the root and the ramp (arguments are the distance
     // from the pixel's inner side to the edge), and their antiderivatives for the slanted case.
@@ -496,36 +526,45 @@ pub fn limb_edge(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
         let r = s.sqrt();
         [r, s, s * r, s * s, s * s * r, s * s * s]
     };
-    let step = |s: f64| s.clamp(0.0, 1.0);
-    let root = |s: f64| (2.0 / 3.0) * (half_powers(s)[2] - half_powers(s - 1.0)[2]);
-    let ramp = |s: f64| 0.5 * (half_powers(s)[3] - half_powers(s - 1.0)[3]);
-    let integrals = |s: f64| -> [f64; 3] {
-        let (a, b) = (half_powers(s), half_powers(s - 1.0));
-        [
-            0.5 * (a[3] - b[3]),
-            (4.0 / 15.0) * (a[4] - b[4]),
-            (a[5] - b[5]) / 6.0,
-        ]
-    };
     let t = slant.abs().min(1.5);
-    let basis = |s: f64| -> [f64; 3] {
+    // The basis functions of pixel `j` at edge `e`, from the half powers at `e − k` (`k` from 0
+    // to PROFILE; pixel `j` spans the distances `e − j − 1 … e − j`), each computed once.
+    let basis_all = |e: f64| -> [[f64; 3]; PROFILE] {
+        let mut out = [[0.0; 3]; PROFILE];
         if t < 1e-6 {
-            [step(s), root(s), ramp(s)]
+            let hp: [[f64; 6]; PROFILE + 1] = std::array::from_fn(|k| half_powers(e - k as f64));
+            for (j, g) in out.iter_mut().enumerate() {
+                let s = e - j as f64;
+                *g = [
+                    s.clamp(0.0, 1.0),
+                    (2.0 / 3.0) * (hp[j][2] - hp[j + 1][2]),
+                    0.5 * (hp[j][3] - hp[j + 1][3]),
+                ];
+            }
         } else {
-            let (lo, hi) = (integrals(s - 0.5 * t), integrals(s + 0.5 * t));
-            [
-                (hi[0] - lo[0]) / t,
-                (hi[1] - lo[1]) / t,
-                (hi[2] - lo[2]) / t,
-            ]
+            let lo: [[f64; 6]; PROFILE + 1] =
+                std::array::from_fn(|k| half_powers(e - k as f64 - 0.5 * t));
+            let hi: [[f64; 6]; PROFILE + 1] =
+                std::array::from_fn(|k| half_powers(e - k as f64 + 0.5 * t));
+            let integrals = |a: &[f64; 6], b: &[f64; 6]| -> [f64; 3] {
+                [
+                    0.5 * (a[3] - b[3]),
+                    (4.0 / 15.0) * (a[4] - b[4]),
+                    (a[5] - b[5]) / 6.0,
+                ]
+            };
+            for (j, g) in out.iter_mut().enumerate() {
+                let (l, h) = (integrals(&lo[j], &lo[j + 1]), integrals(&hi[j], &hi[j + 1]));
+                *g = [(h[0] - l[0]) / t, (h[1] - l[1]) / t, (h[2] - l[2]) / t];
+            }
         }
+        out
     };
     let misfit = |e: f64| -> f64 {
         let mut ata = [[0.0; 3]; 3];
         let mut atm = [0.0; 3];
         let mut mm = 0.0;
-        for (j, &v) in m.iter().enumerate() {
-            let g = basis(e - j as f64);
+        for (&v, g) in m.iter().zip(basis_all(e)) {
             for r in 0..3 {
                 for c in 0..3 {
                     ata[r][c] += g[r] * g[c];

@@ -21,7 +21,9 @@
 //! | `iwc-pc-ls`    | variant | IWC minus a Lommel–Seeliger sphere's phase offset               |
 //!
 //! Every method is cheap to construct, `Send + Sync`, and may be called from many threads at once
-//! (CLS keeps its template spectra in a shared cache).
+//! (CLS keeps its template spectra in a shared cache). What several methods derive from the same
+//! image (its detection, body mask, EF's limb points) is computed once per image and thread
+//! ([`shared`]).
 
 use crate::error::{AnalysisError, Refusal, Result};
 use crate::image_io::Image;
@@ -33,6 +35,7 @@ pub mod cob;
 pub mod ef;
 pub mod iwc;
 pub mod phase_correction;
+pub mod shared;
 
 /// What a method may know besides the image.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -158,63 +161,63 @@ pub const REGISTRY: &[Entry] = &[
         name: "cls",
         description: "correlation with Lambertian spheres, grey level",
         paper: false,
-        version: 2,
+        version: 3,
         make: |_| Box::new(cls::Cls::new(cls::Mode::Grey)),
     },
     Entry {
         name: "cls-bin",
         description: "correlation with Lambertian spheres, image and templates binarised",
         paper: true,
-        version: 2,
+        version: 3,
         make: |_| Box::new(cls::Cls::new(cls::Mode::Binary)),
     },
     Entry {
         name: "ef",
         description: "ellipse fit to the usable limb, geometric (orthogonal distances), all points",
         paper: true,
-        version: 1,
+        version: 2,
         make: |_| Box::new(ef::Ef::new(ef::Fit::Geometric)),
     },
     Entry {
         name: "ef-algebraic",
         description: "ellipse fit to the usable limb, Halíř–Flusser algebraic fit only",
         paper: false,
-        version: 1,
+        version: 2,
         make: |_| Box::new(ef::Ef::new(ef::Fit::Algebraic)),
     },
     Entry {
         name: "ef-trim",
         description: "algebraic ellipse fit, refitted without points beyond 3 robust σ",
         paper: false,
-        version: 1,
+        version: 2,
         make: |_| Box::new(ef::Ef::new(ef::Fit::Trimmed)),
     },
     Entry {
         name: "cob-pc",
         description: "CoB minus the phase offset of a Lambertian sphere seen in perspective",
         paper: false,
-        version: 1,
+        version: 2,
         make: |_| Box::new(PhaseCorrected::new(1, Photometry::Lambert)),
     },
     Entry {
         name: "iwc-pc",
         description: "IWC minus the phase offset of a Lambertian sphere seen in perspective",
         paper: false,
-        version: 1,
+        version: 2,
         make: |_| Box::new(PhaseCorrected::new(2, Photometry::Lambert)),
     },
     Entry {
         name: "cob-pc-ls",
         description: "CoB minus the phase offset of a Lommel-Seeliger sphere seen in perspective",
         paper: false,
-        version: 1,
+        version: 2,
         make: |_| Box::new(PhaseCorrected::new(1, Photometry::LommelSeeliger)),
     },
     Entry {
         name: "iwc-pc-ls",
         description: "IWC minus the phase offset of a Lommel-Seeliger sphere seen in perspective",
         paper: false,
-        version: 1,
+        version: 2,
         make: |_| Box::new(PhaseCorrected::new(2, Photometry::LommelSeeliger)),
     },
 ];

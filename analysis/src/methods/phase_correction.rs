@@ -47,7 +47,6 @@ use super::ef::{Ef, Fit};
 use super::{Context, Estimate, Method};
 use crate::error::Refusal;
 use crate::image_io::Image;
-use crate::segment::{body_mask, detect};
 
 /// The photometric law a phase correction assumes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -362,8 +361,8 @@ fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
 /// Half the extent of the body's pixels across the Sun's image direction: the apparent radius
 /// of a sphere whose lit part spans it (exact below 90° phase, short of it beyond).
 fn extent_radius(image: &Image, sun: [f64; 2]) -> Result<f64, Refusal> {
-    let det = detect(image)?;
-    let mask = body_mask(image, &det);
+    let facts = super::shared::facts(image);
+    let mask = facts.body_mask()?;
     let (ax, ay) = (-sun[1], sun[0]);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (k, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
