@@ -85,6 +85,10 @@ pub enum RenderError {
         /// The encoder's message.
         message: String,
     },
+    /// The render was stopped through its cancellation flag before it finished
+    /// ([`crate::integrator::render_cancellable`]); nothing was written.
+    #[error("the render was cancelled")]
+    Cancelled,
 }
 
 impl RenderError {

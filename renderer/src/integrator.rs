@@ -11,7 +11,7 @@
 //! (seed, pixel, sample index, dimension), so the image is the same bit for bit whatever the
 //! number of threads.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use glam::Vec3A;
 use rayon::prelude::*;
@@ -89,6 +89,20 @@ pub fn render(
     layers: Layers,
     on_tile: &(dyn Fn(u64) + Sync),
 ) -> RadianceImage {
+    render_cancellable(world, spp, layers, on_tile, &AtomicBool::new(false))
+        .expect("a render that nothing cancels completes")
+}
+
+/// [`render`], stopped early when `cancel` becomes true: every tile checks it before it
+/// starts, so a render stops within one tile's work per thread and gives `None`. A render
+/// that is not cancelled is the same image as [`render`]'s.
+pub fn render_cancellable(
+    world: &World,
+    spp: u32,
+    layers: Layers,
+    on_tile: &(dyn Fn(u64) + Sync),
+    cancel: &AtomicBool,
+) -> Option<RadianceImage> {
     let (w, h) = (world.camera.width, world.camera.height);
     let mut goals = adaptive::Goals {
         relative_error: world.spec.render.target,
@@ -115,11 +129,17 @@ pub fn render(
     let mut pixels = vec![PixelEstimate::default(); n];
     for (pass, &count) in passes.iter().enumerate() {
         tiles.par_iter_mut().for_each(|tile| {
+            if cancel.load(Ordering::Relaxed) {
+                return;
+            }
             if tile.sees_body {
                 tile.render_pass(world, count, &refine, &counters);
             }
             on_tile(tile.pixels.len() as u64);
         });
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
         gather(&tiles, w, &mut pixels);
         if pass == 0 {
             goals.floor = adaptive::FLOOR_FRACTION * adaptive::reference_radiance(&pixels);
@@ -161,7 +181,7 @@ pub fn render(
     if layers.depth || layers.normals {
         centre_layers(world, &mut image);
     }
-    image
+    Some(image)
 }
 
 /// The passes a render of `world` at `spp` samples per pixel makes (1 without a target).

@@ -1,13 +1,14 @@
 //! Rendering a scene end to end: integrator, sensor, and the three output files.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use crate::error::Result;
+use crate::error::{RenderError, Result};
 use crate::format::image::{write_radiance_exr, write_sensor_jpeg, write_sensor_png};
-use crate::integrator::{Layers, RayStats, render};
+use crate::integrator::{Layers, RadianceImage, RayStats, render_cancellable};
 use crate::scene::{ImageFormat, SceneSpec};
-use crate::sensor::expose;
+use crate::sensor::{SensorImage, expose};
 use crate::sidecar::Sidecar;
 use crate::world::World;
 
@@ -59,12 +60,63 @@ pub fn render_scene_file(
     render_world(&world, options, progress)
 }
 
-/// Renders a prepared world and writes `NAME.exr`, `NAME.png` (or `.jpg`) and `NAME.json`.
-pub fn render_world(
+/// A finished render held in memory: what [`render_world`] writes, before it is written.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    /// Image name (the scene's `name`, the stem of every output file).
+    pub name: String,
+    /// The sensor image's file format.
+    pub format: ImageFormat,
+    /// The radiance image and its auxiliary layers.
+    pub radiance: RadianceImage,
+    /// The sensor's digital numbers.
+    pub sensor: SensorImage,
+    /// The ground truth, as [`Rendered::write`] writes it beside the image.
+    pub sidecar: Sidecar,
+    /// Wall-clock seconds, integrator and sensor.
+    pub seconds: f64,
+    /// Samples per pixel used.
+    pub spp: u32,
+    /// Warnings (open mesh, dropped faces, blank image, saturation).
+    pub warnings: Vec<String>,
+}
+
+impl Rendered {
+    /// The three output files in `dir`: `NAME.exr`, `NAME.png` (or `.jpg`), `NAME.json`.
+    pub fn file_paths(&self, dir: &Path) -> [PathBuf; 3] {
+        let extension = match self.format {
+            ImageFormat::Png => "png",
+            ImageFormat::Jpeg { .. } => "jpg",
+        };
+        [
+            dir.join(format!("{}.exr", self.name)),
+            dir.join(format!("{}.{extension}", self.name)),
+            dir.join(format!("{}.json", self.name)),
+        ]
+    }
+
+    /// Writes the EXR, the sensor image and the sidecar (last: its presence marks a complete
+    /// set of outputs) into `dir`, each atomically, and returns their paths.
+    pub fn write(&self, dir: &Path) -> Result<Vec<PathBuf>> {
+        let [exr_path, image_path, json_path] = self.file_paths(dir);
+        write_radiance_exr(&exr_path, &self.radiance)?;
+        match self.format {
+            ImageFormat::Png => write_sensor_png(&image_path, &self.sensor)?,
+            ImageFormat::Jpeg { quality } => write_sensor_jpeg(&image_path, &self.sensor, quality)?,
+        }
+        self.sidecar.write(&json_path)?;
+        Ok(vec![exr_path, image_path, json_path])
+    }
+}
+
+/// Renders a prepared world into memory (integrator, sensor, sidecar), writing nothing; stops
+/// with [`RenderError::Cancelled`] when `cancel` becomes true. `options.out_dir` is not used.
+pub fn render_in_memory(
     world: &World,
     options: &RenderOptions,
     progress: &(dyn Fn(u64) + Sync),
-) -> Result<RenderSummary> {
+    cancel: &AtomicBool,
+) -> Result<Rendered> {
     let spec = &world.spec;
     let spp = options.spp.unwrap_or(spec.render.spp);
     let mut warnings: Vec<String> = world
@@ -78,7 +130,8 @@ pub fn render_world(
         normals: spec.output.normals,
         mask: spec.output.mask,
     };
-    let radiance = render(world, spp, layers, progress);
+    let radiance =
+        render_cancellable(world, spp, layers, progress, cancel).ok_or(RenderError::Cancelled)?;
     let (w, h) = (radiance.width as usize, radiance.height as usize);
     let sensor = expose(&radiance.radiance, w, h, &spec.sensor, spec.seed);
     let seconds = start.elapsed().as_secs_f64();
@@ -88,24 +141,10 @@ pub fn render_world(
     if sensor.saturated_pixels > 0 {
         warnings.push(format!("{} pixel(s) saturated", sensor.saturated_pixels));
     }
-    let dir = &options.out_dir;
-    let exr_path = dir.join(format!("{}.exr", spec.name));
-    let (image_path, image_name) = match spec.sensor.format {
-        ImageFormat::Png => (
-            dir.join(format!("{}.png", spec.name)),
-            format!("{}.png", spec.name),
-        ),
-        ImageFormat::Jpeg { .. } => (
-            dir.join(format!("{}.jpg", spec.name)),
-            format!("{}.jpg", spec.name),
-        ),
+    let image_name = match spec.sensor.format {
+        ImageFormat::Png => format!("{}.png", spec.name),
+        ImageFormat::Jpeg { .. } => format!("{}.jpg", spec.name),
     };
-    let json_path = dir.join(format!("{}.json", spec.name));
-    write_radiance_exr(&exr_path, &radiance)?;
-    match spec.sensor.format {
-        ImageFormat::Png => write_sensor_png(&image_path, &sensor)?,
-        ImageFormat::Jpeg { quality } => write_sensor_jpeg(&image_path, &sensor, quality)?,
-    }
     let mut sidecar = Sidecar::new(
         world,
         spp,
@@ -118,15 +157,33 @@ pub fn render_world(
     if let Some(model) = &mut sidecar.model {
         model.metadata = options.model_metadata.clone();
     }
-    // The sidecar goes last: its presence marks a complete set of outputs.
-    sidecar.write(&json_path)?;
-    Ok(RenderSummary {
+    Ok(Rendered {
         name: spec.name.clone(),
+        format: spec.sensor.format,
+        radiance,
+        sensor,
+        sidecar,
         seconds,
         spp,
-        rays: radiance.stats,
-        files: vec![exr_path, image_path, json_path],
         warnings,
-        sidecar,
+    })
+}
+
+/// Renders a prepared world and writes `NAME.exr`, `NAME.png` (or `.jpg`) and `NAME.json`.
+pub fn render_world(
+    world: &World,
+    options: &RenderOptions,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<RenderSummary> {
+    let rendered = render_in_memory(world, options, progress, &AtomicBool::new(false))?;
+    let files = rendered.write(&options.out_dir)?;
+    Ok(RenderSummary {
+        name: rendered.name,
+        seconds: rendered.seconds,
+        spp: rendered.spp,
+        rays: rendered.radiance.stats,
+        files,
+        warnings: rendered.warnings,
+        sidecar: rendered.sidecar,
     })
 }
