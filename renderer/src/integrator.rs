@@ -94,7 +94,8 @@ pub fn render(
 }
 
 /// [`render`], stopped early when `cancel` becomes true: every tile checks it before it
-/// starts, so a render stops within one tile's work per thread and gives `None`. A render
+/// starts and before each of its rows, so a render stops within one tile row's samples per
+/// thread and gives `None`. A render
 /// that is not cancelled is the same image as [`render`]'s.
 pub fn render_cancellable(
     world: &World,
@@ -133,7 +134,7 @@ pub fn render_cancellable(
                 return;
             }
             if tile.sees_body {
-                tile.render_pass(world, count, &refine, &counters);
+                tile.render_pass(world, count, &refine, &counters, cancel);
             }
             on_tile(tile.pixels.len() as u64);
         });
@@ -290,14 +291,25 @@ impl Tile {
     }
 
     /// Draws `count` more samples in every pixel of the tile that `refine` (flags over the whole
-    /// image) selects, continuing each pixel's sequence where its previous pass stopped.
-    fn render_pass(&mut self, world: &World, count: u32, refine: &[bool], counters: &Counters) {
+    /// image) selects, continuing each pixel's sequence where its previous pass stopped; stops
+    /// at the next row once `cancel` is set.
+    fn render_pass(
+        &mut self,
+        world: &World,
+        count: u32,
+        refine: &[bool],
+        counters: &Counters,
+        cancel: &AtomicBool,
+    ) {
         let cam = &world.camera;
         let image_width = cam.width;
         let tracer = Tracer::new(world);
         let rays = CameraRays::new(world);
         let mut stats = RayStats::default();
         for j in 0..self.h {
+            if cancel.load(Ordering::Relaxed) {
+                break;
+            }
             // One row of the tile at a time, all its samples in one batch (coherent rays, in order).
             self.batch.clear();
             let row = self.y0 + j;

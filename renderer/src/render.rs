@@ -187,3 +187,54 @@ pub fn render_world(
         sidecar: rendered.sidecar,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::CameraSpec;
+
+    fn small_world() -> World {
+        let mut camera = CameraSpec::at(glam::DVec3::new(0.0, -20.0, 0.0));
+        camera.resolution = [96, 64];
+        World::new(
+            SceneSpec::sphere(1.0)
+                .with_camera(camera)
+                .with_sampling(4, 1),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn in_memory_render_is_what_render_world_writes() {
+        let world = small_world();
+        let dir = tempfile::tempdir().unwrap();
+        let options = RenderOptions {
+            out_dir: dir.path().to_owned(),
+            ..RenderOptions::default()
+        };
+        let summary = render_world(&world, &options, &|_| {}).unwrap();
+        let rendered =
+            render_in_memory(&world, &options, &|_| {}, &AtomicBool::new(false)).unwrap();
+        let written = crate::format::image::read_exr(&summary.files[0]).unwrap();
+        assert_eq!(written.data, rendered.radiance.radiance);
+        assert_eq!(rendered.file_paths(dir.path()).to_vec(), summary.files);
+        assert!(rendered.radiance.radiance.iter().any(|&x| x > 0.0));
+    }
+
+    #[test]
+    fn a_cancelled_render_stops_and_writes_nothing() {
+        let world = small_world();
+        let tiles = std::sync::atomic::AtomicU64::new(0);
+        let cancel = AtomicBool::new(true);
+        let result = render_in_memory(
+            &world,
+            &RenderOptions::default(),
+            &|_| {
+                tiles.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            },
+            &cancel,
+        );
+        assert!(matches!(result, Err(RenderError::Cancelled)));
+        assert_eq!(tiles.into_inner(), 0, "no tile ran after the flag was set");
+    }
+}
