@@ -11,7 +11,7 @@ def render_reporter(progress: Any, label: str) -> tuple[Optional[Callable[[int, 
         return None, lambda: None
     if progress is True:
         try:
-            from tqdm.auto import tqdm
+            from tqdm.auto import tqdm  # type: ignore[import-untyped]
         except ImportError as e:
             raise ImportError("progress=True needs tqdm (pip install tqdm)") from e
         bar = tqdm(total=None, desc=label, unit="px", unit_scale=True, leave=False)
@@ -33,7 +33,7 @@ def study_reporter(progress: Any) -> tuple[Optional[Callable[[str, int, int], No
         return None, lambda: None
     if progress is True:
         try:
-            from tqdm.auto import tqdm
+            from tqdm.auto import tqdm  # type: ignore[import-untyped]
         except ImportError as e:
             raise ImportError("progress=True needs tqdm (pip install tqdm)") from e
         bar = tqdm(total=None, unit="image", leave=False)

@@ -17,7 +17,7 @@ from ._progress import study_reporter
 from ._render import Render
 
 if TYPE_CHECKING:
-    import pandas as pd
+    import pandas as pd  # type: ignore[import-untyped]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -159,7 +159,7 @@ class Study:
         coordinates as int64, ``paper_form`` as bool, the rest as strings (``<NA>`` for no
         refusal)."""
         if self._results is None:
-            import pandas as pd
+            import pandas as pd  # type: ignore[import-untyped]
 
             path = self.out / "results.csv"
             frame = pd.read_csv(

@@ -11,13 +11,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(os.environ.get("SHAPECUBE_ROOT", Path(__file__).resolve().parents[2]))
-TARGET = Path(os.environ.get("SHAPECUBE_TARGET", os.environ.get("CARGO_TARGET_DIR", ROOT / "target")))
+TOOLS = Path(
+    os.environ.get("SHAPECUBE_TOOLS", Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target")) / "release")
+)
 SCENES = ROOT / "scenes"
 
 
 def tool(name: str) -> Path:
-    """A release binary of the workspace; a missing one fails the test with the fix."""
-    path = TARGET / "release" / name
+    """A binary of the workspace (in SHAPECUBE_TOOLS, else the release build); a missing one
+    fails the test with the fix."""
+    path = TOOLS / name
     if not path.is_file():
         pytest.fail(f"{path} is missing: build it with `cargo build --release --bin {name}`")
     return path

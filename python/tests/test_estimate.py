@@ -109,10 +109,10 @@ def test_nan_empty_and_blank_images_are_refusals(method: str) -> None:
     for image, codes in (
         (nan, {"invalid_image"}),
         (np.zeros((0, 0), np.float32), {"invalid_image"}),
-        (np.zeros((32, 32), np.float32), {"blank", "no_lighting"}),
+        (np.zeros((32, 32), np.float32), {"blank"}),
     ):
         with pytest.raises(shapecube.Refusal) as info:
-            shapecube.estimate(image, method)
+            shapecube.estimate(image, method, phase_deg=30, azimuth_deg=0)
         assert info.value.code in codes, (method, info.value.code)
 
 
