@@ -1,6 +1,6 @@
 """Benchmark: shapecube.render (+ Render.save) from Python against render-scene on one scene.
 
-    python python/bench_render.py [SCENE] [--runs N] [--threads T] [--spp S] [--render-scene PATH]
+    python python/bench/bench_render.py [SCENE] [--runs N] [--threads T] [--spp S] [--render-scene PATH]
 
 Runs the two interleaved (render-scene, then the package, N times), each writing the same three
 files into a temporary directory, and prints the median of each and the ratio package /
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import shapecube
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def children_cpu() -> float:
