@@ -10,6 +10,7 @@
 pub mod adaptive;
 pub mod brdf;
 pub mod camera;
+pub mod check;
 pub mod closed_form;
 pub mod error;
 pub mod format;

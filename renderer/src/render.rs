@@ -4,10 +4,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::error::Result;
-use crate::format::image::{write_radiance_exr, write_sensor_jpeg, write_sensor_png};
-use crate::integrator::{Layers, RayStats, render};
+use crate::format::image::{write_exr, write_jpeg, write_png};
+use crate::integrator::{Layers, RadianceImage, RayStats, render};
 use crate::scene::{ImageFormat, SceneSpec};
-use crate::sensor::expose;
+use crate::sensor::{SensorImage, expose};
 use crate::sidecar::Sidecar;
 use crate::world::World;
 
@@ -129,4 +129,33 @@ pub fn render_world(
         warnings,
         sidecar,
     })
+}
+
+/// Writes the radiance image (channel `Y`) and the layers it carries (`depth`, `N.X`, `N.Y`,
+/// `N.Z`, `mask`) with [`write_exr`].
+pub fn write_radiance_exr(path: &Path, img: &RadianceImage) -> Result<()> {
+    let mut channels = vec![("Y", img.radiance.clone())];
+    if let Some(d) = &img.depth {
+        channels.push(("depth", d.clone()));
+    }
+    if let Some(n) = &img.normals {
+        for (k, name) in ["N.X", "N.Y", "N.Z"].into_iter().enumerate() {
+            channels.push((name, n.iter().map(|v| v[k]).collect()));
+        }
+    }
+    if let Some(m) = &img.mask {
+        channels.push(("mask", m.clone()));
+    }
+    write_exr(path, img.width as usize, img.height as usize, channels)
+}
+
+/// Writes the sensor image as a grey PNG ([`write_png`]): 8-bit for up to 8 ADC bits, 16-bit
+/// above.
+pub fn write_sensor_png(path: &Path, img: &SensorImage) -> Result<()> {
+    write_png(path, img.width, img.height, &img.dn, img.bits > 8)
+}
+
+/// Writes the (8-bit) sensor image as a grey JPEG at `quality` (1–100) ([`write_jpeg`]).
+pub fn write_sensor_jpeg(path: &Path, img: &SensorImage, quality: u8) -> Result<()> {
+    write_jpeg(path, img.width, img.height, &img.dn, quality)
 }

@@ -7,7 +7,7 @@
 //! ("Practical Hash-based Owen Scrambling", JCGT 9(4), 2020; an independent pattern per pixel
 //! and dimension pair is pbrt's "padded" construction). Every prefix of `2ᵐ` points is a
 //! (0, m, 2)-net: one point in each of the `2ᵐ` cells of every elementary grid `2ᵃ × 2ᵐ⁻ᵃ`,
-//! so a plain render of `2ᵐ` samples and each pass of an adaptive one ([`crate::adaptive`],
+//! so a plain render of `2ᵐ` samples and each pass of an adaptive one (the `adaptive` module,
 //! passes of doubling size continue the same sequence) are stratified alike. (Kensler's
 //! correlated multi-jittered patterns, used before for plain renders, are as well stratified
 //! but cost ~60 ns a pair to draw: a quarter of a direct-light render.)

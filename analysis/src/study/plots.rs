@@ -24,8 +24,8 @@ use plotters::prelude::*;
 
 use super::cube::RecordKind;
 use super::cubes::{CubeCell, ErrorCube, FinalCell};
-use super::run::StudyResults;
-use super::sweep::{SummaryRow, SweepResults};
+use super::results::StudyResults;
+use super::sweep_results::{SummaryRow, SweepResults};
 use super::table::Row;
 use super::view::View;
 use crate::error::{AnalysisError, Result};
@@ -769,7 +769,7 @@ pub fn write_sweep(out: &Path, res: &SweepResults) -> Result<Vec<PathBuf>> {
         "{}: CEE against {} (line: median; band: 10–90 % over models, views{}; dashed: {} %)",
         res.spec.study.name,
         p.key(),
-        if p == super::sweep::Parameter::PhaseDeg {
+        if p == super::sweep_spec::Parameter::PhaseDeg {
             ", azimuths"
         } else {
             ""

@@ -15,9 +15,11 @@ use renderer::scene::BounceSampling;
 
 use super::cubes::{FinalCell, MethodStats, method_stats};
 use super::estimates::is_paper_form;
-use super::run::{StudyResults, Timings};
+use super::outcome::Timings;
+use super::results::StudyResults;
 use super::spec::RenderPlan;
-use super::sweep::{Parameter, SweepResults};
+use super::sweep_results::SweepResults;
+use super::sweep_spec::Parameter;
 use super::table::{Row, write_text};
 use super::view::View;
 use crate::error::Result;
@@ -751,7 +753,7 @@ fn sweep_document(res: &SweepResults, figures: &[PathBuf]) -> Vec<Block> {
     if !res.spec.study.description.is_empty() {
         doc.push(Block::Para(res.spec.study.description.clone()));
     }
-    let labels: Vec<&str> = super::sweep::distinct_values(res.points)
+    let labels: Vec<&str> = super::sweep_results::distinct_values(res.points)
         .into_iter()
         .map(|(label, _)| label)
         .collect();

@@ -24,63 +24,14 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::cube::spec::Coord;
-use super::run::{RunOptions, RunProgress, StudyOutcome, Timings, plan_of};
+use super::executor::Executed;
+use super::options::RunOptions;
+pub use super::options::Shard;
+use super::outcome::{StudyOutcome, Timings};
 use super::spec::StudySpec;
 use super::table::{Row, write_json};
 use super::view::View;
 use crate::error::{AnalysisError, Result};
-
-/// Shard `index` of `count` (0-based).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// This shard, `0..count`.
-    pub index: usize,
-    /// How many shards the run is split into.
-    pub count: usize,
-}
-
-impl Shard {
-    /// Parses `K/N` with `0 ≤ K < N`.
-    pub fn parse(text: &str) -> std::result::Result<Shard, String> {
-        let (k, n) = text
-            .split_once('/')
-            .ok_or_else(|| format!("{text:?} is not K/N (e.g. 0/4)"))?;
-        let index: usize = k
-            .trim()
-            .parse()
-            .map_err(|_| format!("{text:?}: shard {k:?} is not a whole number"))?;
-        let count: usize = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("{text:?}: count {n:?} is not a whole number"))?;
-        if count == 0 {
-            return Err(format!("{text:?}: the count must be at least 1"));
-        }
-        if index >= count {
-            return Err(format!(
-                "{text:?}: shards count from 0, so K must be below N (0..={})",
-                count - 1
-            ));
-        }
-        Ok(Shard { index, count })
-    }
-
-    /// Whether image `i` (in the run's order) is this shard's.
-    pub fn owns(&self, i: usize) -> bool {
-        i % self.count == self.index
-    }
-
-    /// `K-of-N`, the shard file's stem.
-    pub fn stem(&self) -> String {
-        format!("{}-of-{}", self.index, self.count)
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
 
 /// The result of one task (an image of one sweep point) in a shard file.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -329,7 +280,7 @@ pub(crate) fn merged_rows(files: &[ShardFile]) -> (Vec<Vec<Row>>, Vec<(String, S
 }
 
 /// Summed stage times of the shards.
-fn summed(files: &[ShardFile]) -> Timings {
+pub(crate) fn summed(files: &[ShardFile]) -> Timings {
     let mut t = Timings::default();
     for f in files {
         t.cube += f.timings.cube;
@@ -339,70 +290,40 @@ fn summed(files: &[ShardFile]) -> Timings {
     t
 }
 
-/// `study report DIR…`: merges the shard files of `dirs` into the tables, plots and report of
-/// one run, written into `out`.
-pub fn merge(
-    dirs: &[PathBuf],
-    out: &Path,
-    progress: &(dyn Fn(RunProgress) + Sync),
+/// What a shard of a run or a sweep (`kind`) writes instead of tables: its rows, by task, in
+/// `DIR/shards/K-of-N.json` (`opts.out_dir`); returns the shard's outcome.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn write_shard(
+    kind: &str,
+    spec: &StudySpec,
+    shapes_dir: Option<PathBuf>,
+    opts: &RunOptions,
+    shard: Shard,
+    names: Vec<String>,
+    ex: Executed,
+    mut timings: Timings,
+    t_start: Instant,
 ) -> Result<StudyOutcome> {
-    let t_start = Instant::now();
-    let files = read_shards(dirs)?;
-    let first = &files[0];
-    let spec = &first.spec;
-    let (rows, failures) = merged_rows(&files);
-    let timings = summed(&files);
+    let entries = ex
+        .rows
+        .into_iter()
+        .enumerate()
+        .filter_map(|(task, r)| r.map(|r| ShardEntry::new(task, r)))
+        .collect();
+    let failures_of = names.clone();
+    let file = ShardFile::new(kind, spec, shapes_dir, opts, shard, names, entries);
+    timings.total = t_start.elapsed().as_secs_f64();
     let outcome = StudyOutcome {
-        images: first.tasks.len(),
-        rendered: 0,
-        estimated: 0,
-        rows: 0,
-        failures,
+        images: ex.images,
+        rendered: ex.rendered,
+        estimated: ex.estimated,
+        rows: file.row_count(),
+        failures: file.failures(&failures_of),
         timings,
-        out_dir: out.to_owned(),
+        out_dir: opts.out_dir.clone(),
     };
-    let cube_dir = dirs[0].join("cube");
-    let cube = super::run::cube_for(
-        spec,
-        first.shapes_dir.clone(),
-        &cube_dir,
-        first.only.clone(),
-        progress,
-    )?;
-    let views: Vec<View> = first
-        .views
-        .clone()
-        .unwrap_or_else(|| spec.study.views.clone());
-    std::fs::create_dir_all(out).map_err(|e| AnalysisError::io(out, e))?;
-    match first.kind.as_str() {
-        "run" => {
-            let plan = plan_of(spec, first.quick);
-            super::run::finish_run(
-                spec,
-                &plan,
-                &cube,
-                &views,
-                rows.into_iter().flatten().collect(),
-                outcome,
-                first.quick,
-                t_start,
-                progress,
-            )
-        }
-        "sweep" => super::sweep::finish_sweep(
-            spec,
-            first.quick,
-            &cube,
-            &views,
-            rows,
-            outcome,
-            t_start,
-            progress,
-        ),
-        other => Err(AnalysisError::Invalid(format!(
-            "unknown shard kind {other:?}"
-        ))),
-    }
+    file.write(&opts.out_dir, timings)?;
+    Ok(outcome)
 }
 
 #[cfg(test)]

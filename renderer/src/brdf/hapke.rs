@@ -604,29 +604,6 @@ mod tests {
     }
 
     #[test]
-    fn a_scene_file_takes_a_preset_and_names_a_bad_key() {
-        use crate::scene::SceneSpec;
-        let scene = |brdf: &str| {
-            format!(
-                "name = \"s\"\n[camera]\nresolution = [64, 64]\nfov_deg = 10.0\n\
-                 position = [0.0, -20.0, 0.0]\nlook_at_com = true\nup = [0.0, 0.0, 1.0]\n\
-                 [sun]\nphase_deg = 30.0\n[body]\nsphere = {{ radius = 1.0 }}\nbrdf = {brdf}\n"
-            )
-        };
-        let path = std::path::Path::new("dir/s.toml");
-        let s =
-            SceneSpec::parse(&scene("{ model = \"hapke\", preset = \"bennu\" }"), path).unwrap();
-        assert_eq!(
-            s.body.brdf,
-            crate::brdf::BrdfSpec::Hapke(HapkePreset::Bennu.spec())
-        );
-        let e = SceneSpec::parse(&scene("{ model = \"hapke\", w = 0.3, K = 0.9 }"), path)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("dir/s.toml") && e.contains("brdf.K"), "{e}");
-    }
-
-    #[test]
     fn bad_hapke_tables_are_refused_with_the_reason() {
         let e = toml::from_str::<crate::brdf::BrdfSpec>("model = \"hapke\"\nb = 0.2").unwrap_err();
         assert!(e.to_string().contains("`w`"), "{e}");

@@ -76,7 +76,7 @@ pub trait Brdf: Send + Sync {
     }
 
     /// `(f_r(wo, wi), pdf(wo, wi))` together: what weighting a direction drawn by another
-    /// strategy needs (the horizon mixture of [`crate::integrator`]). Models whose value and
+    /// strategy needs (the integrator's horizon mixture). Models whose value and
     /// density share terms compute them once.
     fn eval_pdf(&self, wo: Vec3A, wi: Vec3A) -> (f32, f32) {
         (self.eval(wo, wi), self.pdf(wo, wi))

@@ -25,9 +25,7 @@ use exr::prelude::{
 };
 
 use crate::error::{RenderError, Result};
-use crate::integrator::RadianceImage;
 use crate::output::write_atomically;
-use crate::sensor::SensorImage;
 
 /// A single-channel image, row-major: pixel `(col i, row j)` is `data[j * width + i]` and covers
 /// `[i, i+1) × [j, j+1)` in image coordinates (CONVENTIONS §1).
@@ -431,35 +429,6 @@ fn check_size(len: usize, width: usize, height: usize) -> Result<()> {
         )));
     }
     Ok(())
-}
-
-/// Writes the radiance image (channel `Y`) and the layers it carries (`depth`, `N.X`, `N.Y`,
-/// `N.Z`, `mask`) with [`write_exr`].
-pub fn write_radiance_exr(path: &Path, img: &RadianceImage) -> Result<()> {
-    let mut channels = vec![("Y", img.radiance.clone())];
-    if let Some(d) = &img.depth {
-        channels.push(("depth", d.clone()));
-    }
-    if let Some(n) = &img.normals {
-        for (k, name) in ["N.X", "N.Y", "N.Z"].into_iter().enumerate() {
-            channels.push((name, n.iter().map(|v| v[k]).collect()));
-        }
-    }
-    if let Some(m) = &img.mask {
-        channels.push(("mask", m.clone()));
-    }
-    write_exr(path, img.width as usize, img.height as usize, channels)
-}
-
-/// Writes the sensor image as a grey PNG ([`write_png`]): 8-bit for up to 8 ADC bits, 16-bit
-/// above.
-pub fn write_sensor_png(path: &Path, img: &SensorImage) -> Result<()> {
-    write_png(path, img.width, img.height, &img.dn, img.bits > 8)
-}
-
-/// Writes the (8-bit) sensor image as a grey JPEG at `quality` (1–100) ([`write_jpeg`]).
-pub fn write_sensor_jpeg(path: &Path, img: &SensorImage, quality: u8) -> Result<()> {
-    write_jpeg(path, img.width, img.height, &img.dn, quality)
 }
 
 #[cfg(test)]

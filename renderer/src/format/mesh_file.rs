@@ -2,7 +2,7 @@
 //!
 //! | extension | format | reader |
 //! | --- | --- | --- |
-//! | `.obj` | Wavefront OBJ | [`TriMesh::parse_obj`] |
+//! | `.obj` | Wavefront OBJ | [`super::obj`] |
 //! | `.ply` | Stanford PLY, ASCII or binary | [`super::ply`] |
 //! | `.icq` | Gaskell ICQ | [`super::icq`] |
 //! | `.tab`, `.txt`, `.dat`, `.plt`, `.ver` | vertex/facet table (or an ICQ grid) | [`super::plate_table`] |
@@ -88,11 +88,19 @@ pub fn parse_mesh(
                     "not a text OBJ file (it holds NUL bytes)",
                 ));
             }
-            TriMesh::parse_obj(bytes, origin)
+            super::obj::parse(bytes, origin)
         }
         MeshFormat::Ply => super::ply::parse(bytes, origin),
         MeshFormat::Icq => super::icq::parse(bytes, origin),
         MeshFormat::Table => super::plate_table::parse(bytes, origin),
+    }
+}
+
+impl TriMesh {
+    /// Loads a mesh file in the format its extension names (OBJ, PLY, ICQ or a vertex/facet
+    /// table: this module) and checks it as [`TriMesh::new`] does.
+    pub fn load(path: &Path) -> Result<(TriMesh, MeshReport)> {
+        read_mesh(path)
     }
 }
 

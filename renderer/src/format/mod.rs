@@ -5,13 +5,14 @@
 //!   format (PNG 8/16-bit, JPEG, OpenEXR), the renderer's radiance EXR and sensor PNG/JPEG, and
 //!   the centre-of-brightness sum every crate uses.
 //! * [`mesh_file`]: which reader a shape-model file gets (by extension, checked by content):
-//!   OBJ ([`TriMesh::parse_obj`](crate::geometry::TriMesh::parse_obj)), [`ply`] (ASCII and
+//!   [`obj`], [`ply`] (ASCII and
 //!   binary), Gaskell's [`icq`] and vertex/facet [`plate_table`]s.
-//! * The ground-truth sidecar is [`crate::sidecar`] (CONVENTIONS §5): one schema, written by the
-//!   renderer and read leniently by everyone.
+//! * The ground-truth sidecar is the crate's `sidecar` module (CONVENTIONS §5): one schema,
+//!   written by the renderer and read leniently by everyone.
 
 pub mod icq;
 pub mod image;
 pub mod mesh_file;
+pub mod obj;
 pub mod plate_table;
 pub mod ply;

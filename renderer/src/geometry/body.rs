@@ -2,9 +2,9 @@
 
 use glam::{DVec3, Vec3A};
 
+use super::bvh::packet::{LANES, RayPacket, SimdLevel};
 use super::bvh::{MeshBvh, TriangleHit, to_f32};
 use super::mesh::TriMesh;
-use super::packet::{LANES, RayPacket, SimdLevel};
 
 /// The geometry of a body, with what shading needs at a hit.
 #[allow(clippy::large_enum_variant)] // one per body; boxing would only add an indirection

@@ -21,7 +21,7 @@
 //! `M` being the region's share of the cosine-weighted hemisphere. A bin is chosen with
 //! probability `sin² e_b / Σ sin² e`, the azimuth uniformly in it, and `cos² θ = u · sin² e_b`.
 //! The integrator mixes this strategy with BRDF sampling (one-sample multiple importance
-//! sampling with the mixture density, [`crate::integrator`]), so the estimate stays unbiased
+//! sampling with the mixture density, in the integrator), so the estimate stays unbiased
 //! whatever the map misses: it only decides where the samples go.
 
 use std::f32::consts::{PI, TAU};
@@ -30,9 +30,9 @@ use glam::{Vec2, Vec3A};
 use rayon::prelude::*;
 
 use super::body::Body;
+use super::bvh::packet::{LANES, RayPacket, SimdLevel};
 use super::bvh::to_f32;
 use super::mesh::TriMesh;
-use super::packet::{LANES, RayPacket, SimdLevel};
 use crate::sampling::Frame;
 
 /// Azimuth bins of a face's horizon: a packet's lanes (16 bins spent 5 % fewer samples on
@@ -128,7 +128,7 @@ impl HorizonMap {
     /// A fingerprint of everything the map is a function of: the mesh's vertices and faces
     /// (bit for bit) and the body's ray offset. A map is reused for another render of a body
     /// (another view, phase or sampling) only when the fingerprints agree, so that reusing
-    /// it gives the image a fresh build would ([`crate::world::World::reuse_horizon`]).
+    /// it gives the image a fresh build would (`World::reuse_horizon`).
     pub fn fingerprint_of(body: &Body, mesh: &TriMesh) -> u64 {
         use std::hash::{Hash, Hasher};
         // SipHash with fixed keys: the same value in every process.

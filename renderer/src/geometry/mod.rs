@@ -14,12 +14,10 @@ pub mod hull;
 pub mod measures;
 pub mod mesh;
 pub mod noise;
-pub mod packet;
 pub mod subdivide;
-pub mod wide;
 
 pub use body::{Body, SurfaceHit};
-pub use bvh::{MeshBvh, TriangleHit};
+pub use bvh::{MeshBvh, TriangleHit, packet, wide};
 pub use closest::ClosestPoint;
 pub use eigen::symmetric_eigen;
 pub use horizon::{HorizonMap, HorizonRegion};

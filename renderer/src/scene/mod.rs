@@ -14,7 +14,6 @@
 
 pub mod body;
 pub mod camera;
-pub mod sensor;
 pub mod settings;
 pub mod sun;
 mod toml_file;
@@ -24,18 +23,18 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use serde::Serialize;
 
+pub use crate::sensor::spec as sensor;
+pub use crate::sensor::spec::{BlurSpec, Exposure, ImageFormat, NoiseSpec, SensorSpec};
 pub use body::{BodySpec, ShapeSpec};
 pub use camera::{CameraSpec, LookAt};
-pub use sensor::{BlurSpec, Exposure, ImageFormat, NoiseSpec, SensorSpec};
 pub use settings::{BounceSampling, OutputSpec, RenderSpec};
 pub use sun::{SunDirection, SunSpec};
 
 use crate::brdf::BrdfSpec;
 use crate::error::{RenderError, Result};
 
-/// What a `validate` reports: the offending key (dotted, relative to the part checked) and
-/// what is wrong with it.
-pub type Invalid = (String, String);
+pub use crate::check::Invalid;
+pub(crate) use crate::check::{bad, finite, finite_vector, in_range, int_in, positive};
 
 /// The `path` of a scene built in code, as it appears in errors and sidecars.
 pub const IN_CODE: &str = "(scene built in code)";
@@ -244,67 +243,6 @@ impl SceneSpec {
     }
 }
 
-// ---------------------------------------------------------------------------------------------
-// Checks shared by the parts' `validate`.
-
-pub(crate) fn bad<T>(key: &str, message: impl Into<String>) -> Result<T, Invalid> {
-    Err((key.to_string(), message.into()))
-}
-
-pub(crate) fn finite(key: &str, x: f64) -> Result<(), Invalid> {
-    if x.is_finite() {
-        Ok(())
-    } else {
-        bad(key, format!("must be a finite number, got {x}"))
-    }
-}
-
-pub(crate) fn positive(key: &str, x: f64) -> Result<(), Invalid> {
-    finite(key, x)?;
-    if x > 0.0 {
-        Ok(())
-    } else {
-        bad(key, format!("must be positive, got {x}"))
-    }
-}
-
-pub(crate) fn non_negative(key: &str, x: f64) -> Result<(), Invalid> {
-    finite(key, x)?;
-    if x >= 0.0 {
-        Ok(())
-    } else {
-        bad(key, format!("must not be negative, got {x}"))
-    }
-}
-
-pub(crate) fn in_range(key: &str, x: f64, lo: f64, hi: f64) -> Result<(), Invalid> {
-    finite(key, x)?;
-    if (lo..=hi).contains(&x) {
-        Ok(())
-    } else {
-        bad(key, format!("must be in [{lo}, {hi}], got {x}"))
-    }
-}
-
-pub(crate) fn finite_vector(key: &str, v: DVec3) -> Result<(), Invalid> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        bad(
-            key,
-            format!("must have finite components, got {:?}", v.to_array()),
-        )
-    }
-}
-
-pub(crate) fn int_in(key: &str, x: u32, lo: u32, hi: u32) -> Result<(), Invalid> {
-    if (lo..=hi).contains(&x) {
-        Ok(())
-    } else {
-        bad(key, format!("must be an integer in [{lo}, {hi}], got {x}"))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -390,5 +328,28 @@ brdf = { model = "lambert", albedo = 0.2 }
         };
         assert_eq!(s.mesh_path().unwrap(), PathBuf::from("/abs/eros.obj"));
         assert_eq!(SceneSpec::sphere(1.0).mesh_path(), None);
+    }
+
+    #[test]
+    fn a_scene_file_takes_a_preset_and_names_a_bad_key() {
+        use crate::brdf::hapke::HapkePreset;
+        let scene = |brdf: &str| {
+            format!(
+                "name = \"s\"\n[camera]\nresolution = [64, 64]\nfov_deg = 10.0\n\
+                 position = [0.0, -20.0, 0.0]\nlook_at_com = true\nup = [0.0, 0.0, 1.0]\n\
+                 [sun]\nphase_deg = 30.0\n[body]\nsphere = {{ radius = 1.0 }}\nbrdf = {brdf}\n"
+            )
+        };
+        let path = std::path::Path::new("dir/s.toml");
+        let s =
+            SceneSpec::parse(&scene("{ model = \"hapke\", preset = \"bennu\" }"), path).unwrap();
+        assert_eq!(
+            s.body.brdf,
+            crate::brdf::BrdfSpec::Hapke(HapkePreset::Bennu.spec())
+        );
+        let e = SceneSpec::parse(&scene("{ model = \"hapke\", w = 0.3, K = 0.9 }"), path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("dir/s.toml") && e.contains("brdf.K"), "{e}");
     }
 }

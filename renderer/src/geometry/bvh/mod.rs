@@ -2,55 +2,42 @@
 //!
 //! Triangles are stored once more in the BVH's leaf order (so a leaf's primitives are
 //! contiguous in memory), as a corner and two edges in `f32`, ready for the Möller–Trumbore test.
+//!
+//! The parts, each below the ones that use it: [`rules`] (the prepared triangle, slab test,
+//! culling margin and tie rule every path shares) and [`stack`]; [`lanes`] (the SIMD lanes and
+//! the lane-wise triangle test) and [`mode`] (which traversal and lanes a query takes); then
+//! the three traversals, [`binary`] (one ray, the reference), [`packet`] (eight rays through
+//! the binary tree) and [`wide`] (one ray through the 8-wide tree); [`MeshBvh`] on top.
 
-use std::mem::MaybeUninit;
+pub mod binary;
+pub mod lanes;
+pub mod mode;
+pub mod packet;
+pub mod rules;
+pub mod stack;
+pub mod wide;
+
+#[cfg(test)]
+mod packet_tests;
+#[cfg(test)]
+mod wide_tests;
+
 use std::time::Duration;
 
-use glam::{DVec3, Vec3A, Vec3Swizzles};
+use glam::Vec3A;
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
-use obvhs::bvh2::node::Bvh2Node;
 use obvhs::triangle::Triangle;
 
 use super::mesh::TriMesh;
-use super::packet::{self, LANES, PacketHits, RayPacket, SimdLevel, TraceMode, trace_mode};
-use super::wide::WideBvh;
-
-/// A triangle as the intersection tests read it: a corner and the two edges from it.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct PreparedTriangle {
-    pub(crate) v0: Vec3A,
-    pub(crate) e1: Vec3A,
-    pub(crate) e2: Vec3A,
-}
-
-/// Relative margin on a ray's current `t_max` when culling boxes: a box is entered when its
-/// entry distance is at most `t_max · CULL_MARGIN`. Rounding in the slab test and in
-/// Möller–Trumbore can put a box's computed entry a few ulps beyond a hit inside it; without
-/// the margin, whether that box is culled would depend on which hit at (nearly) the same
-/// distance was found first, i.e. on the visiting order, and the packet and single-ray paths
-/// (which visit in different orders) could disagree.
-pub(crate) const CULL_MARGIN: f32 = 1.0 + 1.0 / 4096.0;
-
-/// Marks "no hit yet" in a slot field.
-pub(crate) const NO_SLOT: u32 = u32::MAX;
-
-/// A ray–triangle hit: distance, the face (index into the mesh's faces) and barycentrics.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TriangleHit {
-    /// Distance along the (unit) ray direction.
-    pub t: f32,
-    /// Index of the face in the original mesh.
-    pub face: u32,
-    /// Barycentric weight of the face's second vertex.
-    pub b1: f32,
-    /// Barycentric weight of the face's third vertex.
-    pub b2: f32,
-    /// The hit point, rebuilt from the barycentrics on the triangle (far more accurate than
-    /// `origin + t·dir` when the ray comes from far away).
-    pub position: Vec3A,
-}
+use binary::traverse;
+use lanes::LANES;
+use mode::{SimdLevel, TraceMode, trace_mode};
+use packet::{PacketHits, RayPacket};
+use rules::{Best, NO_SLOT, PreparedTriangle, ScalarRay, intersect, replaces};
+pub use rules::{TriangleHit, to_f32};
+use wide::WideBvh;
 
 /// A BVH over a mesh's triangles, answering closest-hit and occlusion queries for single rays
 /// (through an 8-wide tree, [`super::wide`], or the binary one) and for packets of [`LANES`]
@@ -66,15 +53,6 @@ pub struct MeshBvh {
     wide: WideBvh,
     triangles: Vec<PreparedTriangle>,
     face_of: Vec<u32>,
-}
-
-/// The best hit found so far along one ray.
-#[derive(Clone, Copy)]
-pub(crate) struct Best {
-    pub(crate) t: f32,
-    pub(crate) slot: u32,
-    pub(crate) b1: f32,
-    pub(crate) b2: f32,
 }
 
 impl MeshBvh {
@@ -292,218 +270,10 @@ impl MeshBvh {
     }
 }
 
-/// Converts a point to the BVH's precision.
-#[inline]
-pub fn to_f32(v: DVec3) -> Vec3A {
-    Vec3A::new(v.x as f32, v.y as f32, v.z as f32)
-}
-
-/// `1/x`, kept finite for (near-)zero components (as obvhs does), so slab tests never meet
-/// `0 · ∞`.
-#[inline(always)]
-pub(crate) fn safe_inverse(x: f32) -> f32 {
-    if x.abs() <= f32::EPSILON {
-        x.signum() / f32::EPSILON
-    } else {
-        1.0 / x
-    }
-}
-
-/// One ray as the scalar traversal reads it.
-pub(crate) struct ScalarRay {
-    pub(crate) origin: Vec3A,
-    pub(crate) dir: Vec3A,
-    pub(crate) inv: Vec3A,
-    pub(crate) tmin: f32,
-}
-
-impl ScalarRay {
-    #[inline(always)]
-    pub(crate) fn new(origin: Vec3A, dir: Vec3A, tmin: f32) -> ScalarRay {
-        ScalarRay {
-            origin,
-            dir,
-            inv: Vec3A::new(
-                safe_inverse(dir.x),
-                safe_inverse(dir.y),
-                safe_inverse(dir.z),
-            ),
-            tmin,
-        }
-    }
-}
-
-/// Slab test: whether the ray enters the box at or before `limit` (and the box is not behind
-/// it), and the entry distance. The packet kernels compute the same expressions per lane.
-#[inline(always)]
-fn box_test(node: &Bvh2Node, ray: &ScalarRay, limit: f32) -> (bool, f32) {
-    let b = node.aabb();
-    let t1 = (b.min - ray.origin) * ray.inv;
-    let t2 = (b.max - ray.origin) * ray.inv;
-    let tnear = t1.min(t2).max_element();
-    let tfar = t1.max(t2).min_element();
-    (tfar >= tnear && tfar >= 0.0 && tnear <= limit, tnear)
-}
-
-/// Whether a hit at `t` in leaf slot `slot` replaces the best so far (`best_slot` is
-/// [`NO_SLOT`] while there is none, `best_t` then being the query's `tmax`): nearer wins, and
-/// of equally near hits the lower slot.
-#[inline(always)]
-pub(crate) fn replaces(t: f32, slot: u32, best_t: f32, best_slot: u32) -> bool {
-    t < best_t || (t == best_t && best_slot != NO_SLOT && slot < best_slot)
-}
-
-/// A traversal stack: a fixed array (left uninitialised: it is written before it is read),
-/// spilling to the heap only for unusually deep trees.
-pub(crate) struct Stack<T: Copy> {
-    items: [MaybeUninit<T>; 64],
-    len: usize,
-    spill: Vec<T>,
-}
-
-impl<T: Copy> Stack<T> {
-    #[inline(always)]
-    pub(crate) fn new() -> Self {
-        Stack {
-            items: [const { MaybeUninit::uninit() }; 64],
-            len: 0,
-            spill: Vec::new(),
-        }
-    }
-
-    #[inline(always)]
-    pub(crate) fn push(&mut self, v: T) {
-        if self.len < self.items.len() {
-            self.items[self.len].write(v);
-        } else {
-            self.spill.push(v);
-        }
-        self.len += 1;
-    }
-
-    #[inline(always)]
-    pub(crate) fn pop(&mut self) -> Option<T> {
-        if self.len == 0 {
-            return None;
-        }
-        self.len -= 1;
-        if self.len < self.items.len() {
-            // SAFETY: slots below `len` (at most the array's length) were written by `push`.
-            Some(unsafe { self.items[self.len].assume_init() })
-        } else {
-            self.spill.pop()
-        }
-    }
-}
-
-/// Depth-first traversal, nearer child first. `leaf` tests a leaf's triangles, may lower
-/// `best.t` (which culls by `best.t · CULL_MARGIN`), and returns false to stop.
-#[inline(always)]
-fn traverse(
-    nodes: &[Bvh2Node],
-    ray: &ScalarRay,
-    best: &mut Best,
-    mut leaf: impl FnMut(&Bvh2Node, &mut Best) -> bool,
-) {
-    let Some(root) = nodes.first() else {
-        return;
-    };
-    if !box_test(root, ray, best.t * CULL_MARGIN).0 {
-        return;
-    }
-    if root.is_leaf() {
-        leaf(root, best);
-        return;
-    }
-    let mut stack: Stack<(u32, f32)> = Stack::new();
-    let mut current = root.first_index as usize;
-    loop {
-        let limit = best.t * CULL_MARGIN;
-        let (a, b) = (&nodes[current], &nodes[current + 1]);
-        let (hit_a, ta) = box_test(a, ray, limit);
-        let (hit_b, tb) = box_test(b, ray, limit);
-        // Nearer entered child first; misses sort last.
-        let key_a = if hit_a { ta } else { f32::INFINITY };
-        let key_b = if hit_b { tb } else { f32::INFINITY };
-        let swap = key_b < key_a;
-        let (near, far) = if swap { (b, a) } else { (a, b) };
-        let (hit_near, hit_far) = if swap { (hit_b, hit_a) } else { (hit_a, hit_b) };
-        let t_far = if swap { ta } else { tb };
-        let mut next = None;
-        if hit_near {
-            if near.is_leaf() {
-                if !leaf(near, best) {
-                    return;
-                }
-            } else {
-                next = Some(near.first_index as usize);
-            }
-        }
-        if hit_far && t_far <= best.t * CULL_MARGIN {
-            if far.is_leaf() {
-                if !leaf(far, best) {
-                    return;
-                }
-            } else if next.is_none() {
-                next = Some(far.first_index as usize);
-            } else {
-                stack.push((far.first_index, t_far));
-            }
-        }
-        current = match next {
-            Some(n) => n,
-            None => loop {
-                match stack.pop() {
-                    None => return,
-                    Some((n, t)) if t <= best.t * CULL_MARGIN => break n as usize,
-                    Some(_) => {}
-                }
-            },
-        };
-    }
-}
-
-/// `a × b` as `(a.zxy·b − a·b.zxy).zxy`: each component one subtraction of two products
-/// (`a.y·b.z − a.z·b.y`, …), never fused, the values the packet kernels compute per lane.
-#[inline(always)]
-fn cross(a: Vec3A, b: Vec3A) -> Vec3A {
-    (a.zxy() * b - a * b.zxy()).zxy()
-}
-
-/// `a · b` as `(x + y) + z` of the products, never fused.
-#[inline(always)]
-fn dot(a: Vec3A, b: Vec3A) -> f32 {
-    let m = a * b;
-    m.x + m.y + m.z
-}
-
-/// Möller–Trumbore, two-sided; returns `(t, b1, b2)` for `t > tmin` (the caller compares with
-/// its `t_max`). The packet kernels evaluate the same expressions and predicates per lane.
-#[inline(always)]
-pub(crate) fn intersect(tri: &PreparedTriangle, ray: &ScalarRay) -> Option<(f32, f32, f32)> {
-    let p = cross(ray.dir, tri.e2);
-    let det = dot(tri.e1, p);
-    if det == 0.0 {
-        return None;
-    }
-    let inv_det = 1.0 / det;
-    let s = ray.origin - tri.v0;
-    let b1 = dot(s, p) * inv_det;
-    if !(0.0..=1.0).contains(&b1) {
-        return None;
-    }
-    let q = cross(s, tri.e1);
-    let b2 = dot(ray.dir, q) * inv_det;
-    if !(b2 >= 0.0 && b1 + b2 <= 1.0) {
-        return None;
-    }
-    let t = dot(tri.e2, q) * inv_det;
-    (t > ray.tmin).then_some((t, b1, b2))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::DVec3;
 
     #[test]
     fn rays_hit_an_icosphere_where_a_sphere_would_be() {

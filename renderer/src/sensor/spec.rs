@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::{Invalid, bad, finite, in_range, int_in, non_negative, positive};
+use crate::check::{Invalid, bad, finite, in_range, int_in, non_negative, positive};
 
 /// Exposure control.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

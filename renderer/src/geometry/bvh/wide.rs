@@ -16,7 +16,7 @@
 //! each lane only where the slab test passes its own binary leaf's box. So a triangle is tested
 //! exactly when the binary tree would test it: a box's slab interval contains that of every box
 //! inside it (rounding is monotonic), so a leaf that passes has ancestors that pass. The rest is
-//! the binary tree's too: the same slab-test values ([`super::bvh`]'s expressions, each axis'
+//! the binary tree's too: the same slab-test values ([`super::rules`]' expressions, each axis'
 //! entry plane chosen by the direction's sign), its `t_max · CULL_MARGIN` culling, the same
 //! triangles in the same slots, the same Möller–Trumbore per lane and the same tie rule. The
 //! closest hit is the least `(t, slot)` whatever the visiting order, so the answers are those
@@ -25,27 +25,29 @@
 
 use obvhs::bvh2::node::Bvh2Node;
 
-use super::bvh::{Best, CULL_MARGIN, NO_SLOT, PreparedTriangle, ScalarRay, Stack, replaces};
-use super::packet::{Lanes, Portable, SimdLevel, moller_trumbore};
+use super::lanes::{Lanes, Portable, moller_trumbore};
+use super::mode::SimdLevel;
+use super::rules::{Best, CULL_MARGIN, NO_SLOT, PreparedTriangle, ScalarRay, replaces};
+use super::stack::Stack;
 
 /// Children per node: one per lane of the packet kernels' registers.
-pub const WIDTH: usize = super::packet::LANES;
+pub const WIDTH: usize = super::lanes::LANES;
 
 /// One node: its children's boxes in SoA form (a lane each) and what each child is.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct WideNode {
     /// Per axis, the children's box minima.
-    min: [[f32; WIDTH]; 3],
+    pub(super) min: [[f32; WIDTH]; 3],
     /// Per axis, the children's box maxima.
-    max: [[f32; WIDTH]; 3],
+    pub(super) max: [[f32; WIDTH]; 3],
     /// An inner child's node index, or a leaf child's first [`TrianglePack`].
-    child: [u32; WIDTH],
+    pub(super) child: [u32; WIDTH],
     /// A leaf child's number of packs; 0 for an inner child.
-    count: [u32; WIDTH],
+    pub(super) count: [u32; WIDTH],
     /// Bit `i` set when child `i` exists.
-    present: u32,
+    pub(super) present: u32,
     /// Bit `i` set when child `i` is a leaf.
-    leaves: u32,
+    pub(super) leaves: u32,
 }
 
 impl WideNode {
@@ -62,27 +64,27 @@ impl WideNode {
 }
 
 /// Up to [`WIDTH`] triangles of one leaf in SoA form (a lane each), tested against a ray
-/// together: the triangles of [`super::bvh::PreparedTriangle`] with their leaf slots and the
+/// together: the triangles of [`super::rules::PreparedTriangle`] with their leaf slots and the
 /// boxes of the binary leaves they come from.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct TrianglePack {
     /// Per axis, the lane's binary leaf's box minimum.
-    min: [[f32; WIDTH]; 3],
+    pub(super) min: [[f32; WIDTH]; 3],
     /// Per axis, the lane's binary leaf's box maximum.
-    max: [[f32; WIDTH]; 3],
+    pub(super) max: [[f32; WIDTH]; 3],
     v0: [[f32; WIDTH]; 3],
     e1: [[f32; WIDTH]; 3],
     e2: [[f32; WIDTH]; 3],
-    slot: [u32; WIDTH],
+    pub(super) slot: [u32; WIDTH],
     /// Bit `i` set when lane `i` holds a triangle.
-    present: u32,
+    pub(super) present: u32,
 }
 
 /// The collapsed tree: node 0 is the root.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct WideBvh {
-    nodes: Vec<WideNode>,
-    packs: Vec<TrianglePack>,
+    pub(super) nodes: Vec<WideNode>,
+    pub(super) packs: Vec<TrianglePack>,
 }
 
 impl WideBvh {
@@ -297,7 +299,7 @@ fn splat<V: Lanes>(ray: &ScalarRay) -> Splat<V> {
     }
 }
 
-/// The slab test of [`super::bvh`] for every child of `node` at once: the entry distances and
+/// The slab test of [`super::rules`] for every child of `node` at once: the entry distances and
 /// the bits of the children entered at or before `limit`. The ray's direction has one sign per
 /// axis, so each axis' entry plane is `min` for a positive direction and `max` for a negative
 /// one: the values `min(t₁, t₂)` and `max(t₁, t₂)` would give, as rounding is monotonic.
@@ -380,7 +382,7 @@ fn load3<V: Lanes>(a: &[[f32; WIDTH]; 3]) -> [V; 3] {
     [V::load(&a[0]), V::load(&a[1]), V::load(&a[2])]
 }
 
-/// Möller–Trumbore of [`super::bvh`] for the ray against every triangle of `pack` whose binary
+/// Möller–Trumbore of [`super::rules`] for the ray against every triangle of `pack` whose binary
 /// leaf's box the ray enters by `limit` (as the binary tree tests it), the same expressions per
 /// lane: `(t, b1, b2)` and the bits of the lanes with a hit at `t > tmin`.
 #[inline(always)]
@@ -508,8 +510,9 @@ fn unoccluded_kernel<V: Lanes>(bvh: &WideBvh, ray: &ScalarRay, tmax: f32) -> boo
 mod x86 {
     //! The kernels compiled for SSE4.1 and AVX2 (the lane methods inline into them).
 
-    use super::super::packet::x86::{Avx, Sse41};
-    use super::{Best, ScalarRay, WideBvh, closest_kernel, unoccluded_kernel};
+    use crate::geometry::bvh::lanes::x86::{Avx, Sse41};
+    use crate::geometry::bvh::rules::{Best, ScalarRay};
+    use crate::geometry::bvh::wide::{WideBvh, closest_kernel, unoccluded_kernel};
 
     #[target_feature(enable = "avx2")]
     pub(super) fn closest_avx(bvh: &WideBvh, ray: &ScalarRay, tmax: f32) -> Best {
@@ -529,210 +532,5 @@ mod x86 {
     #[target_feature(enable = "sse4.1")]
     pub(super) fn unoccluded_sse41(bvh: &WideBvh, ray: &ScalarRay, tmax: f32) -> bool {
         unoccluded_kernel::<Sse41>(bvh, ray, tmax)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use glam::{DVec3, Vec3A};
-    use rand::{RngExt, SeedableRng};
-
-    use super::super::analogs;
-    use super::super::bvh::{MeshBvh, TriangleHit, to_f32};
-    use super::super::mesh::TriMesh;
-    use super::*;
-
-    /// Rays of every kind the renderer traces on `mesh`: from afar toward the body, and from
-    /// surface points (offset along the face normal) in random directions of the upper
-    /// hemisphere, many of them grazing; some along a coordinate axis or a coordinate plane
-    /// (exact zeros in the direction, where the slab test's inverse is clamped), some aimed at
-    /// a vertex or an edge's midpoint, some with a finite `tmax` or a positive `tmin`.
-    fn rays(mesh: &TriMesh, n: usize, seed: u64) -> Vec<(Vec3A, Vec3A, f32, f32)> {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
-        let radius = mesh.max_distance_from(DVec3::ZERO) as f32;
-        let unit = |rng: &mut rand::rngs::StdRng| loop {
-            let v = Vec3A::new(
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            );
-            let l = v.length();
-            if l > 0.05 && l <= 1.0 {
-                break v / l;
-            }
-        };
-        (0..n)
-            .map(|i| {
-                let tmax = if i % 5 == 0 {
-                    radius * rng.random_range(0.01..2.0)
-                } else {
-                    f32::INFINITY
-                };
-                let tmin = if i % 11 == 0 {
-                    radius * rng.random_range(0.0..0.5)
-                } else {
-                    0.0
-                };
-                let f = rng.random_range(0..mesh.faces.len());
-                let [a, b, c] = mesh.triangle(f).map(to_f32);
-                let from_afar = 6.0 * radius * unit(&mut rng);
-                let (o, d) = match i % 7 {
-                    // Toward a random point of the body's ball.
-                    0 => (
-                        from_afar,
-                        (0.5 * radius * unit(&mut rng) - from_afar).normalize(),
-                    ),
-                    // At a vertex, or an edge's midpoint, from afar.
-                    1 => (from_afar, (a - from_afar).normalize()),
-                    2 => (from_afar, (0.5 * (b + c) - from_afar).normalize()),
-                    // From the face along an axis or in a coordinate plane (exact zeros).
-                    3 | 4 => {
-                        let n = (b - a).cross(c - a).normalize();
-                        let p = (a + b + c) / 3.0 + 1e-4 * radius * n;
-                        let axis = rng.random_range(0..3);
-                        let mut d = Vec3A::ZERO;
-                        d[axis] = if rng.random::<bool>() { 1.0 } else { -1.0 };
-                        if i % 7 == 4 {
-                            d[(axis + 1) % 3] = rng.random_range(-1.0..1.0);
-                        }
-                        (p, d.normalize())
-                    }
-                    // From a random point of the face into its upper hemisphere, half grazing.
-                    _ => {
-                        let n = (b - a).cross(c - a).normalize();
-                        let (u, v): (f32, f32) = (rng.random(), rng.random());
-                        let (u, v) = if u + v > 1.0 {
-                            (1.0 - u, 1.0 - v)
-                        } else {
-                            (u, v)
-                        };
-                        let p = a + u * (b - a) + v * (c - a) + 1e-4 * radius * n;
-                        let mut d = unit(&mut rng);
-                        if d.dot(n) < 0.0 {
-                            d = -d;
-                        }
-                        if i % 2 == 0 {
-                            d = (d - 0.97 * d.dot(n) * n).normalize();
-                        }
-                        (p, d)
-                    }
-                };
-                (o, d, tmin, tmax)
-            })
-            .collect()
-    }
-
-    /// Checks every ray of [`rays`] through the wide tree (every SIMD level) against the
-    /// binary tree; returns how many hit and how many the binary tree found blocked.
-    fn check(mesh: &TriMesh, n: usize, seed: u64) -> (usize, usize) {
-        let bvh = MeshBvh::build(mesh);
-        let (mut hits, mut blocked) = (0, 0);
-        for (o, d, tmin, tmax) in rays(mesh, n, seed) {
-            let reference = bvh.closest_hit_binary(o, d, tmin, tmax);
-            let open = bvh.unoccluded_binary(o, d, tmin, tmax);
-            hits += reference.is_some() as usize;
-            blocked += !open as usize;
-            let bits = |h: Option<TriangleHit>| {
-                h.map(|h| (h.t.to_bits(), h.face, h.b1.to_bits(), h.b2.to_bits()))
-            };
-            for level in SimdLevel::supported() {
-                let wide = bvh.closest_hit_wide(level, o, d, tmin, tmax);
-                assert_eq!(
-                    bits(wide),
-                    bits(reference),
-                    "{level:?}: ray {o} → {d} ({tmin}..{tmax})"
-                );
-                assert_eq!(
-                    bvh.unoccluded_wide(level, o, d, tmin, tmax),
-                    open,
-                    "{level:?}"
-                );
-            }
-        }
-        (hits, blocked)
-    }
-
-    #[test]
-    fn the_wide_tree_answers_what_the_binary_tree_answers() {
-        for (key, seed) in [("itokawa", 3), ("bennu", 5), ("67p", 7)] {
-            let mesh = analogs::find(key).unwrap().mesh(seed);
-            let (hits, blocked) = check(&mesh, 30_000, seed);
-            // Both outcomes are exercised often.
-            assert!(hits > 6_000 && hits < 27_000, "{key}: {hits} hits");
-            assert!(blocked > 6_000, "{key}: {blocked} blocked");
-        }
-        let sphere = TriMesh::icosphere(1.0, DVec3::ZERO, 3);
-        check(&sphere, 5_000, 1);
-    }
-
-    #[test]
-    fn small_trees_are_traced_alike() {
-        // A root that is one leaf, a root with a few leaves, and the empty mesh.
-        let sphere = TriMesh::icosphere(1.0, DVec3::ZERO, 1);
-        for faces in [1, 5, 8, 9, 16, 17, 40] {
-            let mesh = TriMesh {
-                vertices: sphere.vertices.clone(),
-                faces: sphere.faces[..faces].to_vec(),
-            };
-            check(&mesh, 2_000, faces as u64);
-        }
-        let empty = MeshBvh::build(&TriMesh {
-            vertices: Vec::new(),
-            faces: Vec::new(),
-        });
-        assert!(
-            empty
-                .closest_hit_wide(SimdLevel::best(), Vec3A::ZERO, Vec3A::X, 0.0, 1.0)
-                .is_none()
-        );
-        assert!(empty.unoccluded_wide(SimdLevel::best(), Vec3A::ZERO, Vec3A::X, 0.0, 1.0));
-    }
-
-    #[test]
-    fn every_triangle_is_in_one_pack_under_a_box_that_holds_it() {
-        let mesh = analogs::find("itokawa").unwrap().mesh(1);
-        let bvh = MeshBvh::build(&mesh);
-        let (wide, tris) = bvh.wide_tree();
-        let mut seen = vec![0u32; mesh.faces.len()];
-        for node in &wide.nodes {
-            assert!(node.present != 0);
-            for i in 0..WIDTH {
-                if node.present >> i & 1 == 0 {
-                    continue;
-                }
-                for axis in 0..3 {
-                    assert!(node.min[axis][i] <= node.max[axis][i]);
-                }
-                if node.count[i] > 0 {
-                    for pack in &wide.packs[node.child[i] as usize..][..node.count[i] as usize] {
-                        for l in 0..WIDTH {
-                            if pack.present >> l & 1 == 1 {
-                                seen[pack.slot[l] as usize] += 1;
-                                // The triangle lies in its leaf's box (up to the rounding of
-                                // `v0 + e`), inside the child's box.
-                                let t = &tris[pack.slot[l] as usize];
-                                for v in [t.v0, t.v0 + t.e1, t.v0 + t.e2] {
-                                    for axis in 0..3 {
-                                        let (lo, hi) = (pack.min[axis][l], pack.max[axis][l]);
-                                        let tol = 1e-6 * (1.0 + v[axis].abs());
-                                        assert!(lo - tol <= v[axis] && v[axis] <= hi + tol);
-                                        assert!(node.min[axis][i] <= lo && hi <= node.max[axis][i]);
-                                    }
-                                }
-                            }
-                        }
-                    }
-                } else {
-                    assert!((node.child[i] as usize) < wide.nodes.len());
-                }
-            }
-        }
-        assert!(seen.iter().all(|&n| n == 1));
-        // Collapsing made the tree wide: far fewer nodes than the binary tree's inner nodes.
-        assert!(
-            wide.nodes.len() * 3 < mesh.faces.len(),
-            "{} nodes",
-            wide.nodes.len()
-        );
     }
 }

@@ -6,13 +6,15 @@
 //! `[0, 2^bits − 1]`, with `gain = full_well_e / (2^bits − 1)`. Noise is seeded per pixel from
 //! the scene seed, so it too is independent of the thread count.
 
+pub mod spec;
+
 use rand::SeedableRng;
 use rand::rngs::SmallRng;
 use rand_distr::{Distribution, Normal, Poisson};
 use rayon::prelude::*;
 
 use crate::sampling::hash;
-use crate::scene::{BlurSpec, Exposure, SensorSpec};
+use spec::{BlurSpec, Exposure, SensorSpec};
 
 /// A point-spread function sampled on the pixel grid, normalised to sum 1.
 #[derive(Clone, Debug, PartialEq)]
@@ -222,8 +224,8 @@ pub fn expose(radiance: &[f32], w: usize, h: usize, spec: &SensorSpec, seed: u64
 
 #[cfg(test)]
 mod tests {
+    use super::spec::NoiseSpec;
     use super::*;
-    use crate::scene::NoiseSpec;
 
     fn stats(v: impl Iterator<Item = f64>) -> (f64, f64) {
         let v: Vec<f64> = v.collect();
