@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-
 use super::executor::cube_for;
 use super::options::RunProgress;
 use super::outcome::StudyOutcome;

@@ -15,7 +15,6 @@
 use std::path::Path;
 use std::time::Instant;
 
-
 use super::cube::CubeReport;
 use super::cubes::{error_cubes, final_cube};
 use super::estimates::{MethodSet, is_paper_form};

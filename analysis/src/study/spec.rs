@@ -301,6 +301,7 @@ impl SweepSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use renderer::brdf::BrdfSpec;
 
     fn paper() -> (PathBuf, StudySpec) {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/studies/paper.toml");

@@ -275,7 +275,10 @@ pub fn point_dir(out: &Path, plan: &RenderPlan) -> PathBuf {
 
 #[cfg(test)]
 mod tests {
+    use super::super::sweep_results::quantile;
     use super::*;
+    use renderer::brdf::BrdfSpec;
+    use renderer::scene::BounceSampling;
 
     fn spec_with(sweep: &str) -> std::result::Result<StudySpec, String> {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/studies/paper.toml");

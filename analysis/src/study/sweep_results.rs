@@ -1,7 +1,6 @@
 //! What a sweep found: its rows (the point, then `study run`'s row), the summary per value,
 //! method and layer, the shifts between values, and where each method stops being usable.
 
-
 use serde::{Deserialize, Serialize};
 
 use super::outcome::Timings;

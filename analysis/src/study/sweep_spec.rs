@@ -1,7 +1,6 @@
 //! What a sweep is: the `[sweep]` part of a spec (the setting swept, its values, the models,
 //! the quick form) and the sweep points it expands to, each a render plan.
 
-
 use renderer::brdf::BrdfSpec;
 use renderer::scene::BounceSampling;
 use serde::{Deserialize, Serialize};
