@@ -24,7 +24,7 @@ pub struct RunOptions {
     pub shard: Option<Shard>,
 }
 
-/// Progress reports of [`run_study`].
+/// Progress reports of a run or a sweep (`run_study`, `run_sweep`).
 #[derive(Clone, Copy, Debug)]
 pub enum RunProgress<'a> {
     /// A stage begins.

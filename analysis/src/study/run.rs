@@ -1,13 +1,13 @@
 //! `study run`: from the spec to the report, in four timed stages.
 //!
-//! 1. **cube**: build or reuse the shape cube in `OUT/cube/` ([`build_cube`]);
+//! 1. **cube**: build or reuse the shape cube in `OUT/cube/` ([`build_cube`](super::cube::build_cube));
 //! 2. **render**: every model × view into `OUT/renders/` ([`ImageJob::render`]), in parallel,
 //!    skipping current renders;
-//! 3. **methods**: every method on every image ([`analyse`]), reusing `OUT/estimates/`;
+//! 3. **methods**: every method on every image ([`analyse`](super::estimates::analyse)), reusing `OUT/estimates/`;
 //! 4. **report**: `results.csv/json`, error cubes, final cubes, plots, `report.md/html`.
 //!
 //! Every file is written atomically, so a killed run leaves only complete files and a rerun
-//! does only what is missing. With `--shard K/N` only the share of the images [`Shard`] names
+//! does only what is missing. With `--shard K/N` only the share of the images [`Shard`](super::options::Shard) names
 //! is rendered and analysed, and its rows are written to `OUT/shards/` for `study report`
 //! (stage 4 then runs there, on the rows of every shard). A failing image (unreadable model, render error) does not stop
 //! the others: it is listed in the outcome and the report, and the run then fails.

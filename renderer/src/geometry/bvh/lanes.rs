@@ -1,5 +1,5 @@
 //! SIMD lanes: eight `f32` values in one AVX register, two SSE4.1 registers or a plain array,
-//! behind one trait ([`Lanes`]), and the lane-wise Möller–Trumbore test that the packet
+//! behind one trait (`Lanes`), and the lane-wise Möller–Trumbore test that the packet
 //! kernels (one triangle, eight rays) and the wide tree (one ray, eight triangles) share.
 
 use glam::Vec3A;
