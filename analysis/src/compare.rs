@@ -27,6 +27,7 @@ use std::fmt;
 
 use crate::error::{AnalysisError, Result};
 use crate::image_io::{Image, centre_of_brightness};
+use crate::stats::percentile;
 
 /// Options of a comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -124,16 +125,6 @@ fn cob(v: &Image, keep: &dyn Fn(usize) -> bool) -> Option<[f64; 2]> {
         .map(|(k, &x)| if keep(k) { f64::from(x) } else { 0.0 });
     let c = centre_of_brightness(v.width, weights);
     (c.total > 0.0).then_some(c.centre)
-}
-
-/// Nearest-rank percentile `p` (0–100) of `xs` (sorted in place); 0 for an empty slice.
-fn percentile(xs: &mut [f64], p: f64) -> f64 {
-    if xs.is_empty() {
-        return 0.0;
-    }
-    xs.sort_by(f64::total_cmp);
-    let rank = ((p / 100.0) * xs.len() as f64).ceil() as usize;
-    xs[rank.clamp(1, xs.len()) - 1]
 }
 
 /// Compare `test` against `reference`, over the pixels where `mask` is true (all if `None`).

@@ -17,6 +17,7 @@ pub mod result;
 pub mod segment;
 pub mod sidecar;
 pub mod sphere;
+pub mod stats;
 pub mod study;
 pub mod synthetic;
 

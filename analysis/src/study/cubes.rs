@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use super::table::Row;
 use super::view::View;
+pub use crate::stats::median;
 
 /// One cell of an error cube.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -210,20 +211,6 @@ pub struct MethodStats {
     pub mean_rel: Option<f64>,
     /// See `max_rel`.
     pub median_rel: Option<f64>,
-}
-
-/// The median of `values` (sorted in place); `None` when empty.
-pub fn median(values: &mut [f64]) -> Option<f64> {
-    if values.is_empty() {
-        return None;
-    }
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    Some(if n % 2 == 1 {
-        values[n / 2]
-    } else {
-        0.5 * (values[n / 2 - 1] + values[n / 2])
-    })
 }
 
 /// Statistics of `method` over `rows` (optionally only those `keep` accepts).

@@ -1,11 +1,14 @@
 //! The study harness: the shape cube and the study built on it.
 //!
-//! Data flows one way: the [`spec`] → the [`cube`] (normalised and morphed models) → one scene
-//! per model and [`view`], rendered into the image store ([`images`]) → the centroiding methods
-//! ([`estimates`]) → the results [`table`], error and final [`cubes`] and their CSV [`export`],
-//! [`plots`] and the [`report`]. [`run`] joins the stages; [`sweep`] runs one study per value
-//! of a swept setting; [`shard`] splits either over machines and merges the shards. Nothing
-//! here is needed to analyse a single image.
+//! Data flows one way: the [`spec`] (with its [`render_plan`] and [`sweep_spec`]) → the
+//! [`cube`] (normalised and morphed models) → one scene per model and [`view`], rendered into
+//! the image store ([`images`]) → the centroiding methods ([`estimates`]) → the results
+//! [`table`], error and final [`cubes`] and their CSV [`export`], [`plots`] and the [`report`].
+//! The value types a run passes along ([`options`], [`outcome`], [`results`],
+//! [`sweep_results`]) sit below the stages; the [`executor`] renders and analyses a list of
+//! images; [`run`] and [`sweep`] drive it (a sweep runs one study per value of a swept
+//! setting); [`shard`] writes a machine's share, and [`merge`] joins the shards. Nothing here
+//! is needed to analyse a single image.
 
 pub mod cube;
 pub mod cubes;

@@ -275,8 +275,8 @@ pub fn point_dir(out: &Path, plan: &RenderPlan) -> PathBuf {
 
 #[cfg(test)]
 mod tests {
-    use super::super::sweep_results::quantile;
     use super::*;
+    use crate::stats::quantile;
     use renderer::brdf::BrdfSpec;
     use renderer::scene::BounceSampling;
 

@@ -8,6 +8,7 @@ use super::spec::StudySpec;
 use super::sweep_spec::{SweepPoint, SweepSpec};
 use super::table::Row;
 use super::view::View;
+use crate::stats::quantile;
 
 /// A results row of a sweep: the point, then `study run`'s row.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -213,21 +214,6 @@ impl Usability {
             (Some(l), Some(f)) => format!("usable up to {l}{unit}, not from {f}{unit}"),
         }
     }
-}
-
-/// The `q` quantile (linear between order statistics) of ascending `sorted`.
-pub(crate) fn quantile(sorted: &[f64], q: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let x = q * (sorted.len() - 1) as f64;
-    let (i, f) = (x.floor() as usize, x - x.floor());
-    let hi = sorted[(i + 1).min(sorted.len() - 1)];
-    Some(if f == 0.0 {
-        sorted[i]
-    } else {
-        sorted[i] + f * (hi - sorted[i])
-    })
 }
 
 /// The summary: per value (in order), method and layer (then all layers).
