@@ -359,42 +359,33 @@ impl RunTemplate {
 
     /// The `width × height` template that is 0 outside `part`, whose pixel `(0, 0)` is the
     /// template's `offset`; the cost goes with the part's size. The mean is the whole
-    /// template's, summed in the same order; the norm adds the pixels outside the part as one
-    /// term (equal to rounding).
+    /// template's and the norm adds the pixels outside the part as one term, both summed with
+    /// four accumulators (equal to rounding).
     pub fn from_part(part: Image, offset: (usize, usize), (width, height): (usize, usize)) -> Self {
         assert!(
             offset.0 + part.width <= width && offset.1 + part.height <= height,
             "part outside the template"
         );
         let n = (width * height) as f64;
-        let mean = part.data.iter().map(|&x| x as f64).sum::<f64>() / n;
-        let mut zeros = width * height - part.data.len();
-        let mut sum_sq = 0.0;
+        let (sum, _) = sums(&part.data, 0.0);
+        let mean = sum / n;
+        // `Σ (T − T̄)²`: the part's pixels (its zeros among them), and the pixels outside it.
+        let (_, part_sq) = sums(&part.data, mean);
+        let outside = (width * height - part.data.len()) as f64;
+        let sum_sq = part_sq + outside * mean * mean;
+        let binary = part.data.iter().all(|&x| x == 0.0 || x == 1.0);
         let mut runs = Vec::new();
-        let mut binary = true;
         let w = part.width;
         for j in 0..part.height {
             let row = part.row(j);
             let mut i = 0;
-            while i < w {
-                let z = i;
-                while i < w && row[i] == 0.0 {
-                    i += 1;
-                }
-                zeros += i - z;
-                let i0 = i;
-                while i < w && row[i] != 0.0 {
-                    let x = row[i] as f64;
-                    binary &= x == 1.0;
-                    sum_sq += (x - mean) * (x - mean);
-                    i += 1;
-                }
-                if i > i0 {
-                    runs.push((j + offset.1, i0 + offset.0, i + offset.0, j * w + i0));
-                }
+            while let Some(p) = row[i..].iter().position(|&x| x != 0.0) {
+                let i0 = i + p;
+                let len = row[i0..].iter().position(|&x| x == 0.0).unwrap_or(w - i0);
+                i = i0 + len;
+                runs.push((j + offset.1, i0 + offset.0, i + offset.0, j * w + i0));
             }
         }
-        sum_sq += zeros as f64 * mean * mean;
         Self {
             width,
             height,
@@ -427,6 +418,31 @@ impl RunTemplate {
         let k = (self.width * self.height) as f64;
         score(sum - self.mean * s1, s2 - s1 * s1 / k, s2, self.norm)
     }
+}
+
+/// `(Σ x, Σ (x − centre)²)` over `values` in `f64`, with four independent accumulators (so that
+/// it vectorises).
+fn sums(values: &[f32], centre: f64) -> (f64, f64) {
+    let (mut s1, mut s2) = ([0.0f64; 4], [0.0f64; 4]);
+    let chunks = values.chunks_exact(4);
+    let rest = chunks.remainder();
+    for x in chunks {
+        for k in 0..4 {
+            let d = x[k] as f64 - centre;
+            s1[k] += x[k] as f64;
+            s2[k] += d * d;
+        }
+    }
+    let (mut t1, mut t2) = (0.0, 0.0);
+    for &x in rest {
+        let d = x as f64 - centre;
+        t1 += x as f64;
+        t2 += d * d;
+    }
+    (
+        s1[0] + s1[1] + s1[2] + s1[3] + t1,
+        s2[0] + s2[1] + s2[2] + s2[3] + t2,
+    )
 }
 
 /// `Σ a·b` in `f64`, with four independent accumulators (so that it vectorises).

@@ -46,21 +46,34 @@ fn lambert_at_d2(
         Projection::Perspective { f_px } => {
             // Unit sphere at distance D on the axis, with angular radius asin(1/D) = atan(r/f).
             let dist = (radius * radius + f_px * f_px).sqrt() / radius;
-            let norm = (d2 + f_px * f_px).sqrt();
-            let (dx, dy, dz) = (x / norm, y / norm, f_px / norm);
-            // Ray t·d meets |p − (0, 0, D)| = 1 at t = D·dz − sqrt(1 − D²(dx² + dy²)); written
-            // without the cancellation of D² − (D·dz)² for a distant sphere.
-            let off2 = dx * dx + dy * dy;
-            let disc = 1.0 - dist * dist * off2;
-            if disc <= 0.0 {
-                return None;
-            }
-            let root = disc.sqrt();
-            let t = dist * dz - root;
-            let n = [t * dx, t * dy, -dist * off2 - dz * root];
-            Some((n[0] * sun[0] + n[1] * sun[1] + n[2] * sun[2]).max(0.0))
+            lambert_perspective(x, y, d2, dist, f_px, sun)
         }
     }
+}
+
+/// [`lambert_at_d2`] in perspective, for the sphere at `dist` radii on the boresight.
+#[inline]
+fn lambert_perspective(
+    x: f64,
+    y: f64,
+    d2: f64,
+    dist: f64,
+    f_px: f64,
+    sun: &[f64; 3],
+) -> Option<f64> {
+    let norm = (d2 + f_px * f_px).sqrt();
+    let (dx, dy, dz) = (x / norm, y / norm, f_px / norm);
+    // Ray t·d meets |p − (0, 0, D)| = 1 at t = D·dz − sqrt(1 − D²(dx² + dy²)); written
+    // without the cancellation of D² − (D·dz)² for a distant sphere.
+    let off2 = dx * dx + dy * dy;
+    let disc = 1.0 - dist * dist * off2;
+    if disc <= 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    let t = dist * dz - root;
+    let n = [t * dx, t * dy, -dist * off2 - dz * root];
+    Some((n[0] * sun[0] + n[1] * sun[1] + n[2] * sun[2]).max(0.0))
 }
 
 /// Renders a Lambertian sphere of apparent radius `radius` px centred at image coordinates
@@ -202,8 +215,9 @@ impl Sphere {
                 lambert_at_d2(x, y, d2, radius, Projection::Orthographic, sun)
             }),
             Projection::Perspective { f_px } => {
+                let dist = (radius * radius + f_px * f_px).sqrt() / radius;
                 self.render_with(out, stride, origin, rect, |x, y, d2| {
-                    lambert_at_d2(x, y, d2, radius, Projection::Perspective { f_px }, sun)
+                    lambert_perspective(x, y, d2, dist, f_px, sun)
                 })
             }
         }
@@ -236,16 +250,29 @@ impl Sphere {
         if i1 <= i0 {
             return;
         }
+        // Per column: the offset from the centre and its square (the same values as computed
+        // pixel by pixel).
+        let xs: Vec<f64> = (i0..i1).map(|i| i as i64 as f64 + 0.5 - cu).collect();
+        let xx: Vec<f64> = xs.iter().map(|x| x * x).collect();
+        // The column nearest the centre.
+        let nearest = xx
+            .iter()
+            .enumerate()
+            .min_by(|p, q| p.1.total_cmp(q.1))
+            .map_or(0, |(k, _)| k);
         for j in j0..j1 {
             let y = j as i64 as f64 + 0.5 - cv;
+            let yy = y * y;
             let start = (j - oy) * stride + i0 - ox;
             let row = &mut out[start..start + (i1 - i0)];
-            for (slot, i) in row.iter_mut().zip(i0..i1) {
-                let x = i as i64 as f64 + 0.5 - cu;
-                let d2 = x * x + y * y;
+            // The columns surely inside the band's inner edge: one interval (`d2` grows with
+            // the distance from the centre's column), sampled at the pixel centre without a
+            // test per pixel, so that the loop vectorises.
+            let (a, b) = inner_span(&xx, nearest, yy, surely_inner);
+            let pixel = |k: usize| {
+                let (x, d2) = (xs[k], xx[k] + yy);
                 if d2 > surely_outer {
-                    *slot = 0.0;
-                    continue;
+                    return 0.0;
                 }
                 let in_band = d2 >= surely_inner && (d2.sqrt() - radius).abs() <= band;
                 let value = if in_band {
@@ -261,10 +288,44 @@ impl Sphere {
                 } else {
                     lambert(x, y, d2).unwrap_or(0.0)
                 };
-                *slot = value as f32;
+                value as f32
+            };
+            for k in (0..a).chain(b..row.len()) {
+                row[k] = pixel(k);
+            }
+            for ((slot, &x), &x2) in row[a..b].iter_mut().zip(&xs[a..b]).zip(&xx[a..b]) {
+                *slot = lambert(x, y, x2 + yy).unwrap_or(0.0) as f32;
             }
         }
     }
+}
+
+/// The columns `a..b` of the pixels with `xx[k] + yy < limit` (`xx` the squared column offsets
+/// from the centre, decreasing then increasing, least at `m`): an interval, empty as `(0, 0)`.
+fn inner_span(xx: &[f64], m: usize, yy: f64, limit: f64) -> (usize, usize) {
+    let inside = |k: usize| xx[k] + yy < limit;
+    // The column nearest the centre is inside if any is.
+    if xx.is_empty() || !inside(m) {
+        return (0, 0);
+    }
+    // Start from the closed-form half-width and correct it column by column.
+    let half = (limit - yy).max(0.0).sqrt();
+    let c = m as f64;
+    let mut a = ((c - half).floor().max(0.0) as usize).min(m);
+    while a > 0 && inside(a - 1) {
+        a -= 1;
+    }
+    while !inside(a) {
+        a += 1;
+    }
+    let mut b = ((c + half).ceil() as usize).clamp(m + 1, xx.len());
+    while b < xx.len() && inside(b) {
+        b += 1;
+    }
+    while !inside(b - 1) {
+        b -= 1;
+    }
+    (a, b)
 }
 
 #[cfg(test)]
@@ -304,6 +365,54 @@ mod tests {
                         0.0
                     };
                     assert_eq!(full.get(i, j).to_bits(), want.to_bits(), "({i}, {j})");
+                }
+            }
+        }
+    }
+
+    /// The pixel-by-pixel render the span-split loop replaces: the same bits.
+    #[test]
+    fn span_render_is_the_pixel_by_pixel_render() {
+        let l = Lighting::new(35.0, 120.0);
+        for (cu, cv, r, p) in [
+            (40.3, 37.9, 20.0, Projection::Orthographic),
+            (40.5, 38.0, 20.0, Projection::Perspective { f_px: 300.0 }),
+            (5.2, 70.6, 12.5, Projection::Perspective { f_px: 900.0 }),
+            (30.0, 30.0, 1.2, Projection::Orthographic),
+        ] {
+            let img = lambert_sphere_seen(80, 76, cu, cv, r, p, &l, 4);
+            let sun = l.sun_camera();
+            let (inner, outer) = (r - 1.5, r + 1.5);
+            let surely_inner = if inner > 0.0 {
+                inner * inner * (1.0 - 1e-9)
+            } else {
+                -1.0
+            };
+            for j in 0..img.height {
+                for i in 0..img.width {
+                    let (x, y) = (i as f64 + 0.5 - cu, j as f64 + 0.5 - cv);
+                    let d2 = x * x + y * y;
+                    let want = if d2 > outer * outer * (1.0 + 1e-9) {
+                        0.0
+                    } else if d2 >= surely_inner && (d2.sqrt() - r).abs() <= 1.5 {
+                        let mut acc = 0.0;
+                        for sj in 0..4 {
+                            let yy = y - 0.5 + (sj as f64 + 0.5) / 4.0;
+                            for si in 0..4 {
+                                let xx = x - 0.5 + (si as f64 + 0.5) / 4.0;
+                                acc += lambert_at_d2(xx, yy, xx * xx + yy * yy, r, p, &sun)
+                                    .unwrap_or(0.0);
+                            }
+                        }
+                        acc / 16.0
+                    } else {
+                        lambert_at_d2(x, y, d2, r, p, &sun).unwrap_or(0.0)
+                    };
+                    assert_eq!(
+                        img.get(i, j).to_bits(),
+                        (want as f32).to_bits(),
+                        "({i}, {j})"
+                    );
                 }
             }
         }

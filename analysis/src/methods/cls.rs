@@ -76,6 +76,14 @@
 //! the last of the equal best in the window's order wins (as `max_by` picks), where rounding noise of the summation chose
 //! before. The errors (CEE) of `cls-bin` are several pixels, and the choice among equal scores
 //! is arbitrary in both forms.
+//!
+//! The template render computes, per row, the interval of pixels surely inside the limb band
+//! and samples it in one loop without tests (it vectorises), the same bits as pixel by pixel;
+//! the runs' mean and norm are summed with four accumulators. Over the same 27 images this
+//! moved `cls` by at most 9.3·10⁻⁷ px in the centre and 1.5·10⁻⁶ px in the radius, `cls-bin`
+//! by at most 9·10⁻¹² px (centre) and 1.2·10⁻⁸ px (radius): rounding of those sums, seen through
+//! the parabolas of the fine search. Instructions for all six methods on 5-5-5_y: 1.856 G →
+//! 1.754 G (callgrind).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};

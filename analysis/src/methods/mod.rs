@@ -161,14 +161,14 @@ pub const REGISTRY: &[Entry] = &[
         name: "cls",
         description: "correlation with Lambertian spheres, grey level",
         paper: false,
-        version: 3,
+        version: 4,
         make: |_| Box::new(cls::Cls::new(cls::Mode::Grey)),
     },
     Entry {
         name: "cls-bin",
         description: "correlation with Lambertian spheres, image and templates binarised",
         paper: true,
-        version: 3,
+        version: 4,
         make: |_| Box::new(cls::Cls::new(cls::Mode::Binary)),
     },
     Entry {
