@@ -79,6 +79,11 @@ pub struct PixelEstimate {
     pub n: u32,
     /// Samples whose camera ray hit the body.
     pub hits: u32,
+    /// Σy over the same samples' interreflection parts `y ≤ x` (for
+    /// [`crate::indirect_filter`]).
+    pub indirect_sum: f64,
+    /// Σy².
+    pub indirect_sum_sq: f64,
 }
 
 impl PixelEstimate {
@@ -90,6 +95,56 @@ impl PixelEstimate {
         self.sum_sq += x * x;
         self.n += 1;
         self.hits += hit as u32;
+    }
+
+    /// Adds the interreflection part of the sample just [`PixelEstimate::add`]ed.
+    #[inline]
+    pub fn add_indirect(&mut self, indirect: f32) {
+        let y = indirect as f64;
+        self.indirect_sum += y;
+        self.indirect_sum_sq += y * y;
+    }
+
+    /// The mean of the samples' interreflection parts and its estimated variance (the
+    /// sample variance over `n`; 0 with fewer than two samples).
+    pub fn indirect_moments(&self) -> (f64, f64) {
+        if self.n == 0 {
+            return (0.0, 0.0);
+        }
+        let n = self.n as f64;
+        let mean = self.indirect_sum / n;
+        let variance = if self.n < 2 {
+            0.0
+        } else {
+            ((self.indirect_sum_sq - self.indirect_sum * mean) / (n - 1.0)).max(0.0) / n
+        };
+        (mean, variance)
+    }
+
+    /// Replaces the pixel's interreflection estimate by another, independent of its direct
+    /// part, of mean `mean` and variance `variance` (a filtered one): the sums become those of
+    /// `n` samples whose mean and variance of the mean are the new estimate's, as every
+    /// reader of the sums (the image, the sampling report) expects. The covariance of the two
+    /// parts is neglected.
+    pub fn replace_indirect(&mut self, mean: f64, variance: f64) {
+        if self.n == 0 {
+            return;
+        }
+        let (old_mean, old_variance) = self.indirect_moments();
+        let n = self.n as f64;
+        let total_variance = (self.variance_of_mean() - old_variance + variance).max(0.0);
+        self.sum += (mean - old_mean) * n;
+        self.sum_sq = if self.n < 2 {
+            self.sum * self.sum
+        } else {
+            total_variance * n * (n - 1.0) + self.sum * self.sum / n
+        };
+        self.indirect_sum = mean * n;
+        self.indirect_sum_sq = if self.n < 2 {
+            self.indirect_sum * self.indirect_sum
+        } else {
+            variance * n * (n - 1.0) + self.indirect_sum * mean
+        };
     }
 
     /// The mean of the samples (0 without samples).

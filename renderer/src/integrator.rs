@@ -7,6 +7,14 @@
 //! sunlight: 1 is direct sunlight only. Rays that leave the body see black space, so BRDF
 //! sampling never finds the Sun and no multiple-importance weighting is needed.
 //!
+//! With `render.indirect_fraction = q < 1`, only a share `q` of a pixel's camera samples go on
+//! past their first vertex, weighted `1/q` (splitting the estimate: direct sunlight from all
+//! samples, interreflection from a few; unbiased). Which ones is fixed per pixel by a uniform
+//! phase `φ`: sample `s` goes on when `⌊q(s + 1) + φ⌋ > ⌊qs + φ⌋`, so each sample goes on with
+//! probability `q` and `n` samples send `⌊qn⌋` or `⌈qn⌉` paths on. The `j`-th path that goes on
+//! draws its later dimensions as sample `j`, so those paths form a stratified prefix of their
+//! own.
+//!
 //! Work is split into tiles run in parallel with rayon; every sample is a pure function of
 //! (seed, pixel, sample index, dimension), so the image is the same bit for bit whatever the
 //! number of threads.
@@ -21,6 +29,7 @@ use crate::geometry::body::NO_FACE;
 use crate::geometry::bvh::to_f32;
 use crate::geometry::packet::{LANES, RayPacket, SimdLevel, TraceMode, trace_mode};
 use crate::geometry::{HorizonMap, SurfaceHit};
+use crate::indirect_filter::{self, SurfacePoint};
 use crate::sampling::{Frame, PixelSampler, uniform_cone};
 use crate::world::World;
 
@@ -136,6 +145,9 @@ pub fn render(
         }
     }
 
+    if world.spec.render.indirect_filter_px > 0 {
+        filter_indirect(world, &mut pixels);
+    }
     let mut image = RadianceImage {
         width: w,
         height: h,
@@ -180,29 +192,65 @@ fn gather(tiles: &[Tile], width: u32, pixels: &mut [PixelEstimate]) {
     }
 }
 
-/// Depth and normal layers: the first hit through each pixel's centre.
-fn centre_layers(world: &World, image: &mut RadianceImage) {
-    let cam = &world.camera;
-    let origin = to_f32(cam.position);
-    let w = image.width as usize;
-    let hits: Vec<Option<(f32, [f32; 3])>> = (0..image.radiance.len())
-        .into_par_iter()
-        .map(|k| {
-            let (col, row) = ((k % w) as f64, (k / w) as f64);
-            let dir = to_f32(cam.ray_direction(col + 0.5, row + 0.5));
-            world
-                .body
-                .intersect(origin, dir, 0.0, f32::INFINITY)
-                .map(|hit| (hit.t, hit.shading_normal.to_array()))
+/// Replaces every pixel's interreflection estimate by its filtered one
+/// ([`crate::indirect_filter`]), guided by the pixel-centre rays' hits.
+fn filter_indirect(world: &World, pixels: &mut [PixelEstimate]) {
+    let w = world.camera.width as usize;
+    let inv_f = (1.0 / world.camera.f_px) as f32;
+    // Only pixels that some sample saw the body through can have a centre hit worth using.
+    let seen: Vec<bool> = pixels.iter().map(|p| p.hits > 0).collect();
+    let surface: Vec<Option<SurfacePoint>> = centre_hits(world, &seen)
+        .into_iter()
+        .map(|hit| {
+            hit.map(|hit| SurfacePoint {
+                position: hit.position,
+                normal: hit.geometric_normal,
+                footprint: hit.t * inv_f,
+            })
         })
         .collect();
-    for (k, hit) in hits.into_iter().enumerate() {
-        let Some((t, normal)) = hit else { continue };
+    let (mean, variance): (Vec<f64>, Vec<f64>) =
+        pixels.iter().map(PixelEstimate::indirect_moments).unzip();
+    let (mean, variance) = indirect_filter::filter(
+        &mean,
+        &variance,
+        &surface,
+        w,
+        world.spec.render.indirect_filter_px as usize,
+    );
+    for (p, (m, v)) in pixels.iter_mut().zip(mean.into_iter().zip(variance)) {
+        p.replace_indirect(m, v);
+    }
+}
+
+/// The first hit through the centre of each pixel `k` of the image with `wanted[k]`, if any.
+fn centre_hits(world: &World, wanted: &[bool]) -> Vec<Option<SurfaceHit>> {
+    let cam = &world.camera;
+    let origin = to_f32(cam.position);
+    let w = cam.width as usize;
+    (0..wanted.len())
+        .into_par_iter()
+        .map(|k| {
+            if !wanted[k] {
+                return None;
+            }
+            let (col, row) = ((k % w) as f64, (k / w) as f64);
+            let dir = to_f32(cam.ray_direction(col + 0.5, row + 0.5));
+            world.body.intersect(origin, dir, 0.0, f32::INFINITY)
+        })
+        .collect()
+}
+
+/// Depth and normal layers: the first hit through each pixel's centre.
+fn centre_layers(world: &World, image: &mut RadianceImage) {
+    let every_pixel = vec![true; image.radiance.len()];
+    for (k, hit) in centre_hits(world, &every_pixel).into_iter().enumerate() {
+        let Some(hit) = hit else { continue };
         if let Some(depth) = &mut image.depth {
-            depth[k] = t;
+            depth[k] = hit.t;
         }
         if let Some(normals) = &mut image.normals {
-            normals[k] = normal;
+            normals[k] = hit.shading_normal.to_array();
         }
     }
 }
@@ -235,6 +283,10 @@ impl Counters {
 
 /// Dimension pairs: 0 = pixel position; then per vertex k: 1 + 2k = Sun disc, 2 + 2k = BRDF.
 const DIM_PIXEL: u32 = 0;
+
+/// The one-dimensional stream of a pixel's phase `φ` for `render.indirect_fraction` (the
+/// roulette's streams are the vertex numbers, far below it).
+const DIM_INDIRECT_PHASE: u32 = 0xffff;
 
 /// A square of the image and the running sums of its pixels, kept across passes.
 struct Tile {
@@ -307,6 +359,7 @@ impl Tile {
                 let pixel = &mut self.pixels[(j * self.w + i) as usize];
                 for r in results.next().expect("one chunk per selected pixel") {
                     pixel.add(r.radiance, r.hit);
+                    pixel.add_indirect(r.indirect);
                 }
             }
         }
@@ -391,6 +444,8 @@ struct CameraSample {
 struct SampleRadiance {
     /// Radiance along the camera ray.
     radiance: f32,
+    /// The part of it that arrived by interreflection (lit vertices after the first).
+    indirect: f32,
     /// Whether the camera ray hit the body.
     hit: bool,
 }
@@ -408,6 +463,8 @@ struct Path {
     dir: Vec3A,
     throughput: f32,
     radiance: f32,
+    /// The part of `radiance` gathered after the first vertex.
+    indirect: f32,
 }
 
 /// A surface vertex once its Sun direction and BRDF value are known, before its shadow ray
@@ -434,6 +491,8 @@ struct Tracer<'a> {
     irradiance: f32,
     one_minus_cos_sun: f32,
     max_vertices: u32,
+    /// `render.indirect_fraction`: the share of samples whose paths go on past vertex 0.
+    indirect_fraction: f64,
     convex: bool,
     epsilon: f32,
     /// Where bounce rays can meet the body, for the horizon sampling strategy.
@@ -457,6 +516,7 @@ impl<'a> Tracer<'a> {
             irradiance: world.sun.irradiance as f32,
             one_minus_cos_sun: (1.0 - world.sun.cos_angular_radius) as f32,
             max_vertices: world.spec.render.max_bounces,
+            indirect_fraction: world.spec.render.indirect_fraction,
             convex: world.body.is_convex(),
             epsilon: world.body.ray_epsilon,
             horizon: world.horizon(),
@@ -496,9 +556,7 @@ impl<'a> Tracer<'a> {
             }
             _ => {
                 for (sample, slot) in samples.iter().zip(out.iter_mut()) {
-                    let (radiance, hit) =
-                        self.trace(sample.dir, &sample.sampler, sample.index, stats);
-                    *slot = SampleRadiance { radiance, hit };
+                    *slot = self.trace(sample.dir, &sample.sampler, sample.index, stats);
                 }
             }
         }
@@ -519,6 +577,7 @@ impl<'a> Tracer<'a> {
             dir: Vec3A::Z,
             throughput: 1.0,
             radiance: 0.0,
+            indirect: 0.0,
         }; LANES];
         for (lane, sample) in samples.iter().enumerate() {
             paths[lane].dir = sample.dir;
@@ -559,16 +618,20 @@ impl<'a> Tracer<'a> {
             };
             let lit = shadow.active() >> lane & 1 == 0 || open >> lane & 1 == 1;
             let path = &mut paths[lane];
-            if self.finish_vertex(path, v, lit, &sample.sampler, sample.index, 0, stats) {
-                self.walk(path, 1, &sample.sampler, sample.index, stats);
+            if let Some(s) =
+                self.finish_vertex(path, v, lit, &sample.sampler, sample.index, 0, stats)
+            {
+                self.walk(path, 1, &sample.sampler, s, stats);
             }
         }
         for (lane, slot) in out.iter_mut().enumerate().take(samples.len()) {
             slot.radiance = paths[lane].radiance;
+            slot.indirect = paths[lane].indirect;
         }
     }
 
-    /// Radiance arriving at the camera along `dir`; also whether the camera ray hit the body.
+    /// Radiance arriving at the camera along `dir`: in all and by interreflection; also
+    /// whether the camera ray hit the body.
     #[inline]
     fn trace(
         &self,
@@ -576,16 +639,21 @@ impl<'a> Tracer<'a> {
         sampler: &PixelSampler,
         s: u32,
         stats: &mut RayStats,
-    ) -> (f32, bool) {
+    ) -> SampleRadiance {
         stats.camera += 1;
         let mut path = Path {
             origin: self.origin,
             dir,
             throughput: 1.0,
             radiance: 0.0,
+            indirect: 0.0,
         };
-        let hit_body = self.walk(&mut path, 0, sampler, s, stats);
-        (path.radiance, hit_body)
+        let hit = self.walk(&mut path, 0, sampler, s, stats);
+        SampleRadiance {
+            radiance: path.radiance,
+            indirect: path.indirect,
+            hit,
+        }
     }
 
     /// Follows `path` one ray at a time from vertex `first` on; returns whether the first
@@ -601,6 +669,7 @@ impl<'a> Tracer<'a> {
     ) -> bool {
         let body = &self.world.body;
         let mut hit_first = false;
+        let mut s = s;
         for vertex in first..self.max_vertices {
             let Some(hit) = body.intersect(path.origin, path.dir, 0.0, f32::INFINITY) else {
                 break;
@@ -621,8 +690,9 @@ impl<'a> Tracer<'a> {
                     body.unoccluded(v.offset_origin, to_sun, 0.0, f32::INFINITY)
                 }
             };
-            if !self.finish_vertex(path, &v, lit, sampler, s, vertex, stats) {
-                break;
+            match self.finish_vertex(path, &v, lit, sampler, s, vertex, stats) {
+                Some(next) => s = next,
+                None => break,
             }
         }
         hit_first
@@ -713,8 +783,10 @@ impl<'a> Tracer<'a> {
         v.sun.filter(|_| !self.convex).map(|(to_sun, _, _)| to_sun)
     }
 
-    /// Adds the vertex's sunlight when `lit`, then samples the bounce; true when the path
-    /// goes on (its origin and direction set to the bounce ray's).
+    /// Adds the vertex's sunlight when `lit`, then samples the bounce. When the path goes on
+    /// (its origin and direction set to the bounce ray's), returns the sample index its later
+    /// dimensions draw from: `s`, or at vertex 0 with an indirect fraction below 1 the path's
+    /// rank among the pixel's paths that go on (module docs).
     #[allow(clippy::too_many_arguments)]
     #[inline]
     fn finish_vertex(
@@ -726,38 +798,59 @@ impl<'a> Tracer<'a> {
         s: u32,
         vertex: u32,
         stats: &mut RayStats,
-    ) -> bool {
+    ) -> Option<u32> {
         if let Some((_, f, cos_i)) = v.sun
             && lit
         {
-            path.radiance += path.throughput * f * cos_i * self.irradiance;
+            let light = path.throughput * f * cos_i * self.irradiance;
+            path.radiance += light;
+            if vertex > 0 {
+                path.indirect += light;
+            }
         }
         // A convex body never lights itself; stop when no further vertex is wanted.
         if self.convex || vertex + 1 == self.max_vertices {
-            return false;
+            return None;
         }
-        let Some((next, weight)) = self.sample_bounce(v, sampler.get_2d(s, 2 + 2 * vertex), vertex)
-        else {
-            return false;
-        };
+        let mut s = s;
+        if vertex == 0 && self.indirect_fraction < 1.0 {
+            s = self.rank_among_continuing(sampler, s)?;
+        }
+        let (next, weight) = self.sample_bounce(v, sampler.get_2d(s, 2 + 2 * vertex), vertex)?;
         if v.ng.dot(next) <= 0.0 {
-            return false;
+            return None;
         }
         path.throughput *= weight;
+        if vertex == 0 && self.indirect_fraction < 1.0 {
+            path.throughput /= self.indirect_fraction as f32;
+        }
         if vertex >= 2 {
             let survive = path.throughput.min(0.95);
             if sampler.get_1d(s, vertex) >= survive {
-                return false;
+                return None;
             }
             path.throughput /= survive;
         }
         if path.throughput.is_nan() || path.throughput <= 0.0 {
-            return false;
+            return None;
         }
         stats.bounce += 1;
         path.origin = v.offset_origin;
         path.dir = next.normalize();
-        true
+        Some(s)
+    }
+
+    /// Whether sample `s` of the pixel goes on past its first vertex under the indirect
+    /// fraction `q`, and if so its rank `j` among the pixel's samples that do (module docs):
+    /// with the pixel's phase `φ`, `s` goes on when `⌊q(s + 1) + φ⌋ > ⌊qs + φ⌋`, and
+    /// `j = ⌊qs + φ⌋`.
+    #[inline]
+    fn rank_among_continuing(&self, sampler: &PixelSampler, s: u32) -> Option<u32> {
+        let q = self.indirect_fraction;
+        let phase = sampler.get_1d(0, DIM_INDIRECT_PHASE) as f64;
+        let before = (q * s as f64 + phase).floor();
+        let after = (q * (s as f64 + 1.0) + phase).floor();
+        (after > before).then_some(before as u32)
     }
 }
 
@@ -807,7 +900,8 @@ mod tests {
         let mut ref_stats = RayStats::default();
         for batch in &batches {
             for s in batch {
-                reference.push(single.trace(s.dir, &s.sampler, s.index, &mut ref_stats));
+                let r = single.trace(s.dir, &s.sampler, s.index, &mut ref_stats);
+                reference.push((r.radiance, r.indirect, r.hit));
             }
         }
         for level in SimdLevel::supported() {
@@ -818,10 +912,10 @@ mod tests {
                 let mut out = vec![SampleRadiance::default(); batch.len()];
                 tracer.trace_batch(batch, &mut out, &mut stats);
                 for o in &out {
-                    let (radiance, hit) = reference[k];
+                    let (radiance, indirect, hit) = reference[k];
                     assert_eq!(
-                        (o.radiance.to_bits(), o.hit),
-                        (radiance.to_bits(), hit),
+                        (o.radiance.to_bits(), o.indirect.to_bits(), o.hit),
+                        (radiance.to_bits(), indirect.to_bits(), hit),
                         "{level:?}: sample {k}"
                     );
                     k += 1;

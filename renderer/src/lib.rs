@@ -14,6 +14,7 @@ pub mod closed_form;
 pub mod error;
 pub mod format;
 pub mod geometry;
+pub mod indirect_filter;
 pub mod integrator;
 pub mod output;
 pub mod render;

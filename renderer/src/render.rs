@@ -80,7 +80,14 @@ pub fn render_world(
     };
     let radiance = render(world, spp, layers, progress);
     let (w, h) = (radiance.width as usize, radiance.height as usize);
-    let sensor = expose(&radiance.radiance, w, h, &spec.sensor, spec.seed);
+    let sensor = expose(
+        &radiance.radiance,
+        w,
+        h,
+        &spec.sensor,
+        world.sun_facing_radiance(),
+        spec.seed,
+    );
     let seconds = start.elapsed().as_secs_f64();
     if sensor.blank {
         warnings.push("the body is not visible: the image is blank".into());

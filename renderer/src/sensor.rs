@@ -164,8 +164,17 @@ pub struct SensorImage {
 /// Stream tag for the noise generators (distinct from the integrator's dimensions).
 const NOISE_STREAM: u64 = 0x6e6f_6973_6500_0000;
 
-/// Runs the sensor model on a radiance image.
-pub fn expose(radiance: &[f32], w: usize, h: usize, spec: &SensorSpec, seed: u64) -> SensorImage {
+/// Runs the sensor model on a radiance image. `sun_facing_radiance` is the radiance of a flat
+/// facet facing the Sun as the camera sees it (`World::sun_facing_radiance`), the reference of
+/// `exposure = "sun_facing"`.
+pub fn expose(
+    radiance: &[f32],
+    w: usize,
+    h: usize,
+    spec: &SensorSpec,
+    sun_facing_radiance: f64,
+    seed: u64,
+) -> SensorImage {
     let blurred;
     let signal: &[f32] = match &spec.blur {
         Some(b) => {
@@ -181,6 +190,10 @@ pub fn expose(radiance: &[f32], w: usize, h: usize, spec: &SensorSpec, seed: u64
         Exposure::Auto if peak > 0.0 => spec.auto_level * spec.full_well_e / peak,
         Exposure::Auto => 0.0,
         Exposure::ElectronsPerRadiance(k) => k,
+        Exposure::SunFacing if sun_facing_radiance > 0.0 => {
+            spec.auto_level * spec.full_well_e / sun_facing_radiance
+        }
+        Exposure::SunFacing => 0.0,
     };
     let noise = spec.noise;
     let read = (noise.read_sigma_e > 0.0)
@@ -253,7 +266,7 @@ mod tests {
             },
             ..spec()
         };
-        let img = expose(&radiance, w, h, &s, 3);
+        let img = expose(&radiance, w, h, &s, 1.0, 3);
         let (mean, var) = stats(img.dn.iter().map(|&d| d as f64));
         // 65536 samples: the mean is within 0.1 e⁻ (≈ 5σ) and the variance within 3 %.
         assert!((mean - 400.0).abs() < 0.4, "mean {mean}");
@@ -272,7 +285,7 @@ mod tests {
             },
             ..spec()
         };
-        let img = expose(&radiance, w, h, &s, 3);
+        let img = expose(&radiance, w, h, &s, 1.0, 3);
         let (mean, var) = stats(img.dn.iter().map(|&d| d as f64));
         assert!((mean - 1000.0).abs() < 0.5, "mean {mean}");
         // Rounding adds 1/12 DN² of variance.
@@ -293,7 +306,7 @@ mod tests {
             },
             ..spec()
         };
-        let img = expose(&radiance, 128, 128, &s, 1);
+        let img = expose(&radiance, 128, 128, &s, 1.0, 1);
         let (mean, var) = stats(img.dn.iter().map(|&d| d as f64));
         assert!(
             (mean - 50.0).abs() < 0.3 && (var / 50.0 - 1.0).abs() < 0.06,
@@ -312,9 +325,9 @@ mod tests {
             },
             ..SensorSpec::default()
         };
-        let a = expose(&radiance, 64, 64, &s, 9);
-        assert_eq!(a, expose(&radiance, 64, 64, &s, 9));
-        assert_ne!(a.dn, expose(&radiance, 64, 64, &s, 10).dn);
+        let a = expose(&radiance, 64, 64, &s, 1.0, 9);
+        assert_eq!(a, expose(&radiance, 64, 64, &s, 1.0, 9));
+        assert_ne!(a.dn, expose(&radiance, 64, 64, &s, 1.0, 10).dn);
     }
 
     #[test]
@@ -381,16 +394,35 @@ mod tests {
             auto_level: 0.8,
             ..SensorSpec::default()
         };
-        let img = expose(&radiance, 4, 1, &s, 0);
+        let img = expose(&radiance, 4, 1, &s, 1.0, 0);
         assert_eq!(img.dn, vec![0, 41, 102, 204]); // round(0.8·255·x): 40.8 → 41
         let s = SensorSpec {
             exposure: Exposure::ElectronsPerRadiance(40_000.0),
             ..s
         };
-        let img = expose(&radiance, 4, 1, &s, 0);
+        let img = expose(&radiance, 4, 1, &s, 1.0, 0);
         assert_eq!(img.dn, vec![0, 102, 255, 255]); // 8000 e⁻ / (20000/255) = 102
         assert_eq!(img.saturated_pixels, 2);
-        let blank = expose(&[0.0; 4], 2, 2, &SensorSpec::default(), 0);
+        let blank = expose(&[0.0; 4], 2, 2, &SensorSpec::default(), 1.0, 0);
         assert!(blank.blank && blank.dn.iter().all(|&d| d == 0));
+    }
+
+    #[test]
+    fn sun_facing_exposure_maps_the_facets_radiance_to_level_whatever_the_image() {
+        let s = SensorSpec {
+            exposure: Exposure::SunFacing,
+            auto_level: 0.8,
+            ..SensorSpec::default()
+        };
+        // The facet's radiance 0.5 maps to 0.8 of 255 = 204 DN, in a dim image and a bright one.
+        let dim = expose(&[0.0f32, 0.25, 0.5], 3, 1, &s, 0.5, 0);
+        assert_eq!(dim.dn, vec![0, 102, 204]);
+        let bright = expose(&[0.25f32, 0.5, 0.55], 3, 1, &s, 0.5, 0);
+        assert_eq!(bright.dn, vec![102, 204, 224]);
+        assert_eq!(dim.electrons_per_radiance, bright.electrons_per_radiance);
+        assert_eq!(dim.electrons_per_radiance, 0.8 * 20_000.0 / 0.5);
+        // No light on a Sun-facing facet (a black surface): nothing is collected.
+        let black = expose(&[0.0f32; 3], 3, 1, &s, 0.0, 0);
+        assert!(black.blank && black.electrons_per_radiance == 0.0);
     }
 }

@@ -52,7 +52,7 @@ pub struct SunRecord {
 pub struct SensorRecord {
     /// ADC bits.
     pub bits: u32,
-    /// `"auto"` or `"fixed"`.
+    /// `"auto"`, `"fixed"` or `"sun_facing"`.
     pub exposure: String,
     /// Electrons per unit radiance applied.
     pub electrons_per_radiance: f64,
@@ -144,6 +144,13 @@ pub struct Sidecar {
     /// How bounce directions were drawn (`render.bounce_sampling`: "horizon" or "brdf").
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bounce_sampling: Option<String>,
+    /// The share of samples whose paths went on past the first vertex
+    /// (`render.indirect_fraction`), when below 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub indirect_fraction: Option<f64>,
+    /// The radius of the interreflection filter, pixels (`render.indirect_filter_px`), when on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub indirect_filter_px: Option<u32>,
     /// Samples spent (adaptive sampling's passes, mean and ceiling) and the image's estimated
     /// error (per pixel, flux, centre of brightness).
     #[serde(deserialize_with = "lenient")]
@@ -249,6 +256,10 @@ impl Sidecar {
             spp: Some(spp),
             max_bounces: Some(spec.render.max_bounces),
             bounce_sampling: Some(spec.render.bounce_sampling.name().to_string()),
+            indirect_fraction: (spec.render.indirect_fraction < 1.0)
+                .then_some(spec.render.indirect_fraction),
+            indirect_filter_px: (spec.render.indirect_filter_px > 0)
+                .then_some(spec.render.indirect_filter_px),
             sampling: Some(sampling.clone()),
             seed: Some(spec.seed),
             sensor: Some(SensorRecord {
@@ -256,6 +267,7 @@ impl Sidecar {
                 exposure: match s.exposure {
                     Exposure::Auto => "auto".into(),
                     Exposure::ElectronsPerRadiance(_) => "fixed".into(),
+                    Exposure::SunFacing => "sun_facing".into(),
                 },
                 electrons_per_radiance: sensor.electrons_per_radiance,
                 gain_e_per_dn: sensor.gain_e_per_dn,

@@ -280,6 +280,15 @@ impl World {
             .map(|mesh| Arc::new(HorizonMap::build(&self.body, mesh)))
     }
 
+    /// The radiance of a flat facet whose normal points at the Sun, seen from the camera at
+    /// the scene's phase angle `α`: `f_r(ω_o, n)·cos 0·E` with `ω_o` at `α` from the normal
+    /// (the reference of `exposure = "sun_facing"`).
+    pub fn sun_facing_radiance(&self) -> f64 {
+        let alpha = self.sun.phase_deg.to_radians();
+        let wo = Vec3A::new(alpha.sin() as f32, 0.0, alpha.cos() as f32);
+        self.brdf.eval(wo, Vec3A::Z) as f64 * self.sun.irradiance
+    }
+
     /// Sun direction in the integrator's precision.
     pub fn sun_direction_f32(&self) -> Vec3A {
         crate::geometry::bvh::to_f32(self.sun.direction)

@@ -1,7 +1,9 @@
 //! Horizon sampling of bounce directions (`render.bounce_sampling = "horizon"`) changes the
 //! noise of interreflection, not its expectation: the same scene rendered with it and with
 //! BRDF sampling alone has the same flux within the two renders' estimated errors, and less
-//! noise with it.
+//! noise with it. So does estimating interreflection from a share of the samples
+//! (`render.indirect_fraction`); filtering it (`render.indirect_filter_px`) lowers its noise
+//! at a bias far below the interreflection itself.
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
@@ -10,11 +12,24 @@ use renderer::scene::{BounceSampling, CameraSpec, SceneSpec, ShapeSpec, SunSpec}
 use renderer::world::World;
 
 fn render_with(bounce_sampling: BounceSampling, max_bounces: u32, seed: u64) -> RadianceImage {
+    render_split(bounce_sampling, max_bounces, seed, 1.0, 0, 48)
+}
+
+/// [`render_with`] with interreflection from a share `fraction` of the samples, filtered over
+/// `filter_px` pixels, on a `size`² image.
+fn render_split(
+    bounce_sampling: BounceSampling,
+    max_bounces: u32,
+    seed: u64,
+    fraction: f64,
+    filter_px: u32,
+    size: u32,
+) -> RadianceImage {
     let mut spec = SceneSpec::default()
         .with_name("bounce-sampling")
         .with_seed(seed)
         .with_camera(CameraSpec {
-            resolution: [48, 48],
+            resolution: [size, size],
             ..CameraSpec::at(DVec3::new(0.2, -3.4, 0.6))
         })
         .with_sun(SunSpec::phase_azimuth(30.0, 20.0))
@@ -27,6 +42,8 @@ fn render_with(bounce_sampling: BounceSampling, max_bounces: u32, seed: u64) -> 
         })
         .with_sampling(512, max_bounces);
     spec.render.bounce_sampling = bounce_sampling;
+    spec.render.indirect_fraction = fraction;
+    spec.render.indirect_filter_px = filter_px;
     let world = World::new(spec).unwrap();
     assert_eq!(
         world.horizon().is_some(),
@@ -143,4 +160,56 @@ fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image()
     let direct = World::new(spec).unwrap();
     assert!(!direct.reuse_horizon(map));
     assert!(direct.horizon().is_none());
+}
+
+/// The interreflection of each pixel rendered with a share `fraction` of the paths going on,
+/// filtered over `filter_px` pixels (the direct light subtracted as in [`indirect`]: the
+/// direct term of every sample is the same number whatever the fraction).
+fn split_indirect(seed: u64, fraction: f64, filter_px: u32) -> Vec<f64> {
+    let direct = render_split(BounceSampling::Horizon, 1, seed, 1.0, 0, 72);
+    let full = render_split(BounceSampling::Horizon, 3, seed, fraction, filter_px, 72);
+    full.radiance
+        .iter()
+        .zip(&direct.radiance)
+        .map(|(&f, &d)| f as f64 - d as f64)
+        .collect()
+}
+
+#[test]
+fn a_share_of_the_paths_keeps_the_interreflection_and_filtering_lowers_its_noise() {
+    let all = [
+        split_indirect(3, 1.0, 0),
+        split_indirect(4, 1.0, 0),
+        split_indirect(5, 1.0, 0),
+    ];
+    let mean: Vec<f64> = (0..all[0].len())
+        .map(|k| all.iter().map(|a| a[k]).sum::<f64>() / 3.0)
+        .collect();
+    let total: f64 = mean.iter().sum();
+    // Half of the paths: the same flux within the renders' noise.
+    for seed in [6, 7] {
+        let share = split_indirect(seed, 0.5, 0);
+        let (d, var) = difference(&share, &mean);
+        let sigma = var.sqrt();
+        eprintln!("indirect flux {total:.4}; a half − all {d:.4} ± {sigma:.4}");
+        assert!(
+            0.1 * total > 4.0 * sigma,
+            "too little interreflection to test"
+        );
+        assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+    }
+    // Filtered over 2 px: two seeds differ far less than unfiltered (the noise it removes),
+    // and its flux is within a per cent of the unfiltered one (the bias it brings: on this
+    // 50-px body a 5×5 window spans a tenth of the body).
+    let filtered = [split_indirect(8, 0.25, 2), split_indirect(9, 0.25, 2)];
+    let unfiltered = [split_indirect(8, 0.25, 0), split_indirect(9, 0.25, 0)];
+    let (_, noise_filtered) = difference(&filtered[0], &filtered[1]);
+    let (_, noise_unfiltered) = difference(&unfiltered[0], &unfiltered[1]);
+    let (flux_shift, _) = difference(&filtered[0], &unfiltered[0]);
+    eprintln!(
+        "Σ(seed 8 − seed 9)²: filtered {noise_filtered:.5}, unfiltered {noise_unfiltered:.5}; \
+         flux shift {flux_shift:.4} of {total:.4}"
+    );
+    assert!(noise_filtered < 0.25 * noise_unfiltered);
+    assert!(flux_shift.abs() < 0.01 * total);
 }

@@ -289,3 +289,62 @@ fn tessellated_sphere_matches_within_tessellation_error() {
     check_all(BrdfSpec::Lambert { albedo: 0.3 }, &body, TESSELLATED);
     check_all(BrdfSpec::LommelSeeliger { albedo: 0.6 }, &body, TESSELLATED);
 }
+
+#[test]
+fn sun_facing_radiance_is_the_closed_form_of_a_facet_facing_the_sun() {
+    // Lambert: f = A/π whatever the directions; Lommel–Seeliger: f = (w/4π)/(μ₀ + μ) with
+    // μ₀ = 1 and μ = cos α at phase α.
+    for (brdf, phase, expected) in [
+        (
+            BrdfSpec::Lambert { albedo: 0.3 },
+            0.0,
+            0.3 / std::f64::consts::PI,
+        ),
+        (
+            BrdfSpec::Lambert { albedo: 0.3 },
+            70.0,
+            0.3 / std::f64::consts::PI,
+        ),
+        (
+            BrdfSpec::LommelSeeliger { albedo: 0.5 },
+            60.0,
+            0.5 / (4.0 * std::f64::consts::PI) / 1.5,
+        ),
+    ] {
+        let world = World::new(scene(&brdf, phase, 0.0, &Body::Sphere, None)).unwrap();
+        let got = world.sun_facing_radiance() / world.sun.irradiance;
+        assert!(
+            (got / expected - 1.0).abs() < 1e-6,
+            "{brdf:?} at {phase}°: {got} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn sun_facing_exposure_puts_the_sub_solar_point_of_a_lambert_sphere_at_its_level() {
+    use renderer::scene::Exposure;
+    // At phase 0 the disc's centre is a facet facing the Sun: its DN is 0.9 of 255 (229.5),
+    // whatever the sphere's albedo, and no pixel is brighter.
+    for albedo in [0.05, 0.6] {
+        let mut spec = scene(&BrdfSpec::Lambert { albedo }, 0.0, 0.0, &Body::Sphere, None)
+            .with_sampling(16, 1);
+        spec.sensor.exposure = Exposure::SunFacing;
+        let world = World::new(spec).unwrap();
+        let image = render(&world, 16, Layers::default(), &|_| {});
+        let sensor = renderer::sensor::expose(
+            &image.radiance,
+            image.width as usize,
+            image.height as usize,
+            &world.spec.sensor,
+            world.sun_facing_radiance(),
+            world.spec.seed,
+        );
+        let [u, v] = world.camera.project(DVec3::ZERO).unwrap();
+        let centre = sensor.dn[v as usize * image.width as usize + u as usize];
+        assert!(
+            (229..=230).contains(&centre),
+            "albedo {albedo}: {centre} DN"
+        );
+        assert!(sensor.dn.iter().all(|&d| d <= 230), "albedo {albedo}");
+    }
+}

@@ -1,6 +1,7 @@
 //! Same seed, same image, whatever the thread count: 1 and 2 threads give byte-identical EXR
 //! and PNG files, for a multi-bounce render of a concave mesh with sensor noise and blur, with
-//! every pixel at the full count and with adaptive sampling.
+//! every pixel at the full count, with adaptive sampling, and with interreflection from a
+//! share of the samples, filtered.
 
 use std::fs;
 use std::path::Path;
@@ -18,15 +19,17 @@ enum Sampling {
     Plain,
     Relative(f64),
     Centroid(f64),
+    /// Interreflection from a share of the samples, filtered.
+    SplitFiltered,
 }
 
 fn scene(seed: u64, sampling: Sampling) -> SceneSpec {
     let (target, centroid) = match sampling {
-        Sampling::Plain => (None, None),
+        Sampling::Plain | Sampling::SplitFiltered => (None, None),
         Sampling::Relative(t) => (Some(t), None),
         Sampling::Centroid(t) => (None, Some(t)),
     };
-    SceneSpec::default()
+    let mut spec = SceneSpec::default()
         .with_name("det")
         .with_seed(seed)
         .with_camera(CameraSpec {
@@ -46,10 +49,10 @@ fn scene(seed: u64, sampling: Sampling) -> SceneSpec {
             specular: 0.5,
         })
         .with_sampling(
-            if matches!(sampling, Sampling::Plain) {
-                8
-            } else {
-                32
+            match sampling {
+                Sampling::Plain => 8,
+                Sampling::SplitFiltered => 12,
+                _ => 32,
             },
             4,
         )
@@ -64,7 +67,12 @@ fn scene(seed: u64, sampling: Sampling) -> SceneSpec {
             },
             blur: Some(BlurSpec::Gaussian { sigma_px: 0.8 }),
             ..SensorSpec::default()
-        })
+        });
+    if let Sampling::SplitFiltered = sampling {
+        spec.render.indirect_fraction = 0.3;
+        spec.render.indirect_filter_px = 3;
+    }
+    spec
 }
 
 fn render_with_threads(
@@ -119,6 +127,13 @@ fn one_and_two_threads_give_identical_files() {
 #[test]
 fn adaptive_sampling_gives_identical_files_on_any_thread_count() {
     check_thread_independence(Sampling::Relative(0.02));
+}
+
+/// The share of samples whose paths go on is fixed per pixel, and the filter reads whole rows
+/// of finished estimates: still thread-independent.
+#[test]
+fn split_and_filtered_interreflection_gives_identical_files_on_any_thread_count() {
+    check_thread_independence(Sampling::SplitFiltered);
 }
 
 /// So does the centroid target, whose per-pixel counts come from sums over the whole image.

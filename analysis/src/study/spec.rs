@@ -120,6 +120,22 @@ pub struct RenderPlan {
     /// default) or `"brdf"`. The same images in expectation, with different noise.
     #[serde(default, skip_serializing_if = "is_horizon")]
     pub bounce_sampling: BounceSampling,
+    /// The share of camera samples whose paths go on past their first vertex
+    /// (`render.indirect_fraction` of a scene, in `(0, 1]`): direct sunlight from every
+    /// sample, interreflection from this share of them. Absent: 1, every path.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub indirect_fraction: f64,
+    /// The radius, pixels, over which each pixel's interreflection is averaged with its
+    /// neighbours' on the same surface (`render.indirect_filter_px` of a scene; a biased
+    /// estimate). Absent: 0, not filtered.
+    #[serde(default, skip_serializing_if = "is_zero_u32")]
+    pub indirect_filter_px: u32,
+    /// How every image is exposed: `"sun_facing"` (the default: a fixed exposure that puts a
+    /// flat facet facing the Sun at 0.9 of full scale, so that every image has the same DN per
+    /// unit radiance, as the paper's renderer gives with its Sun of fixed strength) or
+    /// `"auto"` (the brightest pixel of each image at 0.9 of full scale).
+    #[serde(default)]
+    pub exposure: ExposurePlan,
     /// ADC bits of the sensor image (PNG).
     #[serde(default = "default_bits")]
     pub bits: u32,
@@ -154,6 +170,17 @@ pub struct RenderPlan {
     pub quick: QuickPlan,
 }
 
+/// How a study exposes its images (see [`RenderPlan::exposure`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExposurePlan {
+    /// A Sun-facing facet at 0.9 of full scale: the same gain for every image.
+    #[default]
+    SunFacing,
+    /// Each image's brightest pixel at 0.9 of full scale.
+    Auto,
+}
+
 /// What `--quick` changes: a small image and few samples.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -177,6 +204,18 @@ impl Default for QuickPlan {
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+
+fn is_zero_u32(x: &u32) -> bool {
+    *x == 0
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 fn is_horizon(b: &BounceSampling) -> bool {
@@ -235,10 +274,12 @@ impl RenderPlan {
             target: self.target,
             centroid_target_px: self.centroid_target_px,
             bounce_sampling: self.bounce_sampling,
+            indirect_fraction: self.indirect_fraction,
+            indirect_filter_px: self.indirect_filter_px,
         }
     }
 
-    /// The sensor of every image: the plan's bits, noise and blur, auto exposure, PNG.
+    /// The sensor of every image: the plan's bits, exposure, noise and blur, PNG.
     pub fn sensor(&self) -> renderer::scene::SensorSpec {
         use renderer::scene::{BlurSpec, ImageFormat, NoiseSpec, SensorSpec};
         let blur = if self.gaussian_sigma_px > 0.0 {
@@ -259,6 +300,10 @@ impl RenderPlan {
         };
         SensorSpec {
             bits: self.bits,
+            exposure: match self.exposure {
+                ExposurePlan::SunFacing => renderer::scene::Exposure::SunFacing,
+                ExposurePlan::Auto => renderer::scene::Exposure::Auto,
+            },
             format: ImageFormat::Png,
             noise: NoiseSpec {
                 shot: self.shot_noise,

@@ -13,6 +13,12 @@ pub enum Exposure {
     Auto,
     /// Electrons collected per unit radiance (W/(m²·sr)).
     ElectronsPerRadiance(f64),
+    /// A fixed exposure set by the scene's light and reflectance, not by the image: the
+    /// radiance of a flat facet facing the Sun, seen from the camera at the scene's phase
+    /// angle, maps to `auto_level` of full scale (`exposure = "sun_facing"`). Every image of
+    /// a study then has the same DN per unit radiance, as a camera with a fixed exposure time
+    /// gives, whatever its brightest pixel.
+    SunFacing,
 }
 
 /// Optical blur applied to radiance before exposure.
@@ -99,7 +105,8 @@ pub struct SensorSpec {
     pub bits: u32,
     /// Exposure.
     pub exposure: Exposure,
-    /// Fraction of full scale the brightest pixel reaches with auto exposure.
+    /// Fraction of full scale the exposure's reference radiance reaches: the brightest pixel
+    /// with auto exposure, a Sun-facing facet with `"sun_facing"`.
     pub auto_level: f64,
     /// Electrons at full scale; the gain is `full_well_e / (2^bits − 1)` e⁻/DN.
     pub full_well_e: f64,

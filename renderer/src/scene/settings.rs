@@ -20,6 +20,17 @@ pub struct RenderSpec {
     pub centroid_target_px: Option<f64>,
     /// How the first bounce of a path picks its direction.
     pub bounce_sampling: BounceSampling,
+    /// The share `q` of camera samples whose paths go on past their first vertex
+    /// (`render.indirect_fraction`, in `(0, 1]`; 1: every path). Direct sunlight is estimated
+    /// from all `spp` samples of a pixel, interreflection from `q·spp` of them, each weighted
+    /// `1/q`: the same image in expectation, at the cost of the direct light plus `q` times
+    /// that of the bounces ([`crate::integrator`] says which samples go on).
+    pub indirect_fraction: f64,
+    /// The radius, in pixels, of the window over which each pixel's interreflection is
+    /// averaged with its neighbours' on the same surface (`render.indirect_filter_px`, 0–16;
+    /// 0: not filtered). A biased estimate, consistent as the radius shrinks
+    /// ([`crate::indirect_filter`]).
+    pub indirect_filter_px: u32,
 }
 
 /// How bounce directions are drawn (`render.bounce_sampling`). Both give the same image in
@@ -61,6 +72,8 @@ impl Default for RenderSpec {
             target: None,
             centroid_target_px: None,
             bounce_sampling: BounceSampling::Horizon,
+            indirect_fraction: 1.0,
+            indirect_filter_px: 0,
         }
     }
 }
@@ -71,7 +84,7 @@ impl RenderSpec {
         self.target.is_some() || self.centroid_target_px.is_some()
     }
 
-    /// Checks both counts and both targets; on failure returns the offending key (relative to `[render]`) and
+    /// Checks both counts, both targets and the interreflection settings; on failure returns the offending key (relative to `[render]`) and
     /// the problem.
     pub fn validate(&self) -> Result<(), Invalid> {
         int_in("spp", self.spp, 1, 1 << 20)?;
@@ -84,13 +97,22 @@ impl RenderSpec {
                 format!("must be a relative error in (0, 1), got {t}"),
             );
         }
-        match self.centroid_target_px {
-            Some(t) if !(t.is_finite() && t > 0.0) => bad(
+        if let Some(t) = self.centroid_target_px
+            && !(t.is_finite() && t > 0.0)
+        {
+            return bad(
                 "centroid_target_px",
                 format!("must be a positive number of pixels, got {t}"),
-            ),
-            _ => Ok(()),
+            );
         }
+        let q = self.indirect_fraction;
+        if !(q.is_finite() && q > 0.0 && q <= 1.0) {
+            return bad(
+                "indirect_fraction",
+                format!("must be a fraction of the samples in (0, 1], got {q}"),
+            );
+        }
+        int_in("indirect_filter_px", self.indirect_filter_px, 0, 16)
     }
 }
 

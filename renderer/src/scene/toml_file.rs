@@ -83,6 +83,8 @@ struct RawRender {
     target: Option<f64>,
     centroid_target_px: Option<f64>,
     bounce_sampling: Option<String>,
+    indirect_fraction: Option<f64>,
+    indirect_filter_px: Option<i64>,
 }
 
 #[derive(Deserialize)]
@@ -307,6 +309,12 @@ impl RawRender {
                     Ok,
                 )?,
             },
+            indirect_fraction: self.indirect_fraction.unwrap_or(d.indirect_fraction),
+            indirect_filter_px: self
+                .indirect_filter_px
+                .map_or(Ok(d.indirect_filter_px), |n| {
+                    unsigned("indirect_filter_px", n)
+                })?,
         })
     }
 }
@@ -317,10 +325,13 @@ impl RawSensor {
         let exposure = match self.exposure {
             None => d.exposure,
             Some(RawExposure::Keyword(k)) if k == "auto" => Exposure::Auto,
+            Some(RawExposure::Keyword(k)) if k == "sun_facing" => Exposure::SunFacing,
             Some(RawExposure::Keyword(k)) => {
                 return bad(
                     "exposure",
-                    format!("must be \"auto\" or electrons per unit radiance, got \"{k}\""),
+                    format!(
+                        "must be \"auto\", \"sun_facing\" or electrons per unit radiance, got \"{k}\""
+                    ),
                 );
             }
             Some(RawExposure::Value(v)) => Exposure::ElectronsPerRadiance(v),
