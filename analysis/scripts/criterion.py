@@ -56,6 +56,12 @@ SETTINGS = {
     "plain256-seed2": {"spp": 256, "seed": 12},
     # The paper study's former setting, now the named reference sampling.
     "reference-64": {"spp": 64},
+    # Few samples, every path, interreflection filtered or not.
+    "s4": {"spp": 4},
+    "s4-f4": {"spp": 4, "indirect_filter_px": 4},
+    "s6-f4": {"spp": 6, "indirect_filter_px": 4},
+    "s8-f4": {"spp": 8, "indirect_filter_px": 4},
+    "s3-f4": {"spp": 3, "indirect_filter_px": 4},
     # Direct light from every sample, interreflection from a share of them, filtered or not.
     "s16-q1_16": {"spp": 16, "indirect_fraction": 0.0625},
     "s16-q1_16-f4": {"spp": 16, "indirect_fraction": 0.0625, "indirect_filter_px": 4},
@@ -137,13 +143,15 @@ def main():
     ap.add_argument("--settings", default="reference-64,s4-q1_4-f4")
     ap.add_argument("--reference", default="plain1024")
     ap.add_argument("--spread-seed", default="plain1024-seed2",
-                    help="the reference's setting with another seed (its seed-to-seed spread)")
+                    help="the reference's setting with another seed (its seed-to-seed spread); "
+                         "'none': not measured, EF and cls-bin then held to 0")
     ap.add_argument("--study", default=str(ROOT / "target" / "release" / "study"))
     args = ap.parse_args()
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    labels = [args.reference, args.spread_seed] + [
-        s for s in args.settings.split(",") if s not in (args.reference, args.spread_seed)]
+    spread_label = None if args.spread_seed == "none" else args.spread_seed
+    labels = [args.reference] + ([spread_label] if spread_label else []) + [
+        s for s in args.settings.split(",") if s not in (args.reference, spread_label)]
     unknown = [s for s in labels if s not in SETTINGS]
     if unknown:
         ap.error(f"unknown settings {unknown}: choose from {sorted(SETTINGS)}")
@@ -176,7 +184,8 @@ def main():
 
     ref = results[args.reference]
     methods = sorted({k[2] for k in ref})
-    spread = {m: largest_difference(results[args.spread_seed], ref, m) for m in methods}
+    spread = {m: largest_difference(results[spread_label], ref, m) if spread_label else 0.0
+              for m in methods}
     bound = {m: FIXED_BOUNDS.get(m, spread[m]) for m in methods}
     images = len({k[:2] for k in ref})
     print(f"\n{images} images; reference {args.reference} {SETTINGS[args.reference]}; "
@@ -215,7 +224,7 @@ def main():
             [m for m in methods if diffs[m] > bound[m]]
             + (["means"] if mean_diff > MEAN_BOUND else [])
             + [f"final cube ({p})" for p, (_, c) in zip(("paper", "all"), finals) if c])
-        if label == args.spread_seed:
+        if label == spread_label:
             verdict = "(the reference, another seed)"
         print(f"| {label} | {spent[label]:.1f} | {seconds[label]:.2f} | "
               + " | ".join(f"{diffs[m]:.4f}" for m in methods)

@@ -105,46 +105,32 @@ impl PixelEstimate {
         self.indirect_sum_sq += y * y;
     }
 
-    /// The mean of the samples' interreflection parts and its estimated variance (the
-    /// sample variance over `n`; 0 with fewer than two samples).
-    pub fn indirect_moments(&self) -> (f64, f64) {
+    /// The mean of the samples' interreflection parts (0 without samples).
+    pub fn indirect_mean(&self) -> f64 {
         if self.n == 0 {
-            return (0.0, 0.0);
-        }
-        let n = self.n as f64;
-        let mean = self.indirect_sum / n;
-        let variance = if self.n < 2 {
             0.0
         } else {
-            ((self.indirect_sum_sq - self.indirect_sum * mean) / (n - 1.0)).max(0.0) / n
-        };
-        (mean, variance)
+            self.indirect_sum / self.n as f64
+        }
     }
 
-    /// Replaces the pixel's interreflection estimate by another, independent of its direct
-    /// part, of mean `mean` and variance `variance` (a filtered one): the sums become those of
-    /// `n` samples whose mean and variance of the mean are the new estimate's, as every
-    /// reader of the sums (the image, the sampling report) expects. The covariance of the two
-    /// parts is neglected.
-    pub fn replace_indirect(&mut self, mean: f64, variance: f64) {
+    /// Replaces the pixel's interreflection estimate by another of mean `mean` (a filtered
+    /// one), keeping its sample variances: the sums become those of `n` samples of the new
+    /// mean and the old spread. The sampling report's errors then stay those of the unfiltered
+    /// estimate, which is what they are for the centre of brightness: an average over
+    /// neighbours moves each path's light about its pixel without moving its first moment.
+    pub fn replace_indirect(&mut self, mean: f64) {
         if self.n == 0 {
             return;
         }
-        let (old_mean, old_variance) = self.indirect_moments();
         let n = self.n as f64;
-        let total_variance = (self.variance_of_mean() - old_variance + variance).max(0.0);
+        let old_mean = self.indirect_mean();
+        let spread = self.sum_sq - self.sum * self.sum / n;
+        let indirect_spread = self.indirect_sum_sq - self.indirect_sum * old_mean;
         self.sum += (mean - old_mean) * n;
-        self.sum_sq = if self.n < 2 {
-            self.sum * self.sum
-        } else {
-            total_variance * n * (n - 1.0) + self.sum * self.sum / n
-        };
+        self.sum_sq = spread + self.sum * self.sum / n;
         self.indirect_sum = mean * n;
-        self.indirect_sum_sq = if self.n < 2 {
-            self.indirect_sum * self.indirect_sum
-        } else {
-            variance * n * (n - 1.0) + self.indirect_sum * mean
-        };
+        self.indirect_sum_sq = indirect_spread + self.indirect_sum * mean;
     }
 
     /// The mean of the samples (0 without samples).
@@ -552,6 +538,22 @@ mod tests {
         assert!(dark.relative_error(0.0) > 0.5);
         assert_eq!(pixel(&[0.7; 8]).variance_of_mean(), 0.0);
         assert_eq!(pixel(&[0.7]).variance_of_mean(), 0.0);
+    }
+
+    #[test]
+    fn a_replaced_interreflection_moves_the_mean_and_keeps_the_spread() {
+        let mut p = PixelEstimate::default();
+        for (x, y) in [(1.0f32, 0.25f32), (2.0, 0.0), (3.0, 0.75), (4.0, 0.5)] {
+            p.add(x, true);
+            p.add_indirect(y);
+        }
+        let before = p.variance_of_mean();
+        assert_eq!(p.indirect_mean(), 0.375);
+        p.replace_indirect(0.125);
+        assert!((p.mean() - 2.25).abs() < 1e-12);
+        assert!((p.indirect_mean() - 0.125).abs() < 1e-12);
+        assert!((p.variance_of_mean() - before).abs() < 1e-12);
+        assert_eq!(p.n, 4);
     }
 
     #[test]

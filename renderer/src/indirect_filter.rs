@@ -15,7 +15,7 @@
 //!
 //! ```text
 //! n_p · n_q ≥ COS_MAX_NORMAL_ANGLE,   |(x_q − x_p) · n_p| ≤ f_p · (1 + d_pq),
-//! Î_p = (1/|Q_p|) Σ_{q ∈ Q_p} I_q,    Var Î_p = (1/|Q_p|²) Σ_{q ∈ Q_p} Var I_q,
+//! Î_p = (1/|Q_p|) Σ_{q ∈ Q_p} I_q,
 //! ```
 //!
 //! where `x` and `n` are the centre ray's hit point and geometric normal, `f_p` the pixel's
@@ -24,6 +24,12 @@
 //! depth step (a limb in front of the far side, the rim of a crater); the normal test across a
 //! crease. A pixel whose centre ray misses the body keeps its own estimate. Being a biased
 //! estimator (consistent as `R → 0`), it is a named option, off by default.
+//!
+//! What it buys is per-pixel noise, and with it the intensity-weighted centroid's shift and the
+//! spikes an 8-bit image would clip; not the centre of brightness's noise: an average over
+//! neighbours moves a path's light about its pixel but leaves the image's first moment nearly
+//! where it was, so the CoB's error stays that of the unfiltered estimate (the sampling report
+//! keeps the unfiltered variances for that reason).
 
 use glam::Vec3A;
 use rayon::prelude::*;
@@ -43,37 +49,31 @@ pub struct SurfacePoint {
     pub footprint: f32,
 }
 
-/// Filters a `width`-wide image's interreflection estimates (per pixel, the mean and the
-/// variance of the mean) with the guide `surface` (per pixel, the centre ray's hit, if any)
-/// over windows of radius `radius` pixels; returns the filtered means and their variances.
+/// Filters a `width`-wide image's interreflection estimates `mean` with the guide `surface`
+/// (per pixel, the centre ray's hit, if any) over windows of radius `radius` pixels.
 pub fn filter(
     mean: &[f64],
-    variance: &[f64],
     surface: &[Option<SurfacePoint>],
     width: usize,
     radius: usize,
-) -> (Vec<f64>, Vec<f64>) {
+) -> Vec<f64> {
     let n = mean.len();
     assert!(
-        variance.len() == n && surface.len() == n && width > 0 && n % width == 0,
-        "one mean, variance and guide per pixel of whole rows"
+        surface.len() == n && width > 0 && n % width == 0,
+        "one estimate and guide per pixel of whole rows"
     );
     let height = n / width;
-    let mut out_mean = vec![0.0; n];
-    let mut out_var = vec![0.0; n];
-    out_mean
-        .par_chunks_mut(width)
-        .zip(out_var.par_chunks_mut(width))
+    let mut out = vec![0.0; n];
+    out.par_chunks_mut(width)
         .enumerate()
-        .for_each(|(row, (row_mean, row_var))| {
+        .for_each(|(row, row_out)| {
             for col in 0..width {
                 let k = row * width + col;
                 let Some(p) = surface[k] else {
-                    row_mean[col] = mean[k];
-                    row_var[col] = variance[k];
+                    row_out[col] = mean[k];
                     continue;
                 };
-                let (mut sum, mut sum_var, mut count) = (0.0, 0.0, 0u32);
+                let (mut sum, mut count) = (0.0, 0u32);
                 for r in row.saturating_sub(radius)..=(row + radius).min(height - 1) {
                     for c in col.saturating_sub(radius)..=(col + radius).min(width - 1) {
                         let j = r * width + c;
@@ -81,18 +81,15 @@ pub fn filter(
                         let steps = r.abs_diff(row).max(c.abs_diff(col)) as f32;
                         if same_surface(&p, &q, steps) {
                             sum += mean[j];
-                            sum_var += variance[j];
                             count += 1;
                         }
                     }
                 }
                 // The pixel itself always passes, so `count ≥ 1`.
-                let count = count as f64;
-                row_mean[col] = sum / count;
-                row_var[col] = sum_var / (count * count);
+                row_out[col] = sum / count as f64;
             }
         });
-    (out_mean, out_var)
+    out
 }
 
 /// Whether `q`, `steps` pixels from `p`, sees the same surface as `p` (module docs).
@@ -119,12 +116,11 @@ mod tests {
     }
 
     #[test]
-    fn a_flat_surface_is_box_filtered_and_its_variance_divided() {
+    fn a_flat_surface_is_box_filtered() {
         let (w, h) = (9, 7);
         let mean: Vec<f64> = (0..w * h).map(|k| (k % 5) as f64).collect();
-        let var = vec![1.0; w * h];
-        let (m, v) = filter(&mean, &var, &flat(w, h), w, 1);
-        // An interior pixel: the mean of its 3×3 window, variance 9 / 81.
+        let m = filter(&mean, &flat(w, h), w, 1);
+        // An interior pixel: the mean of its 3×3 window.
         let k = 3 * w + 4;
         let window: f64 = [-1i64, 0, 1]
             .iter()
@@ -132,11 +128,11 @@ mod tests {
             .map(|(dr, dc)| mean[(k as i64 + dr * w as i64 + dc) as usize])
             .sum();
         assert!((m[k] - window / 9.0).abs() < 1e-12);
-        assert!((v[k] - 1.0 / 9.0).abs() < 1e-12);
         // A corner pixel: its 2×2 window.
-        assert!((v[0] - 1.0 / 4.0).abs() < 1e-12);
+        let corner = (mean[0] + mean[1] + mean[w] + mean[w + 1]) / 4.0;
+        assert!((m[0] - corner).abs() < 1e-12);
         // Filtering a constant field leaves it unchanged.
-        let (c, _) = filter(&vec![2.5; w * h], &var, &flat(w, h), w, 3);
+        let c = filter(&vec![2.5; w * h], &flat(w, h), w, 3);
         assert!(c.iter().all(|&x| (x - 2.5).abs() < 1e-12));
     }
 
@@ -153,14 +149,12 @@ mod tests {
         // Pixel 7 sees the sky.
         surface[7] = None;
         let mean = vec![1.0, 1.0, 100.0, 1.0, 3.0, 50.0, 70.0, 9.0];
-        let var = vec![1.0; w];
-        let (m, v) = filter(&mean, &var, &surface, w, 2);
+        let m = filter(&mean, &surface, w, 2);
         // Pixel 3: its window 1..=5 keeps 1, 3, 4 (not the crease 2 nor the far side 5).
         assert!((m[3] - 5.0 / 3.0).abs() < 1e-12, "{}", m[3]);
-        assert!((v[3] - 1.0 / 3.0).abs() < 1e-12);
         // Pixel 6 on the far side: 5 and 6 (7 is sky).
         assert!((m[6] - 60.0).abs() < 1e-12);
         // The sky pixel keeps its own estimate.
-        assert_eq!((m[7], v[7]), (9.0, 1.0));
+        assert_eq!(m[7], 9.0);
     }
 }

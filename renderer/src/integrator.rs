@@ -209,17 +209,15 @@ fn filter_indirect(world: &World, pixels: &mut [PixelEstimate]) {
             })
         })
         .collect();
-    let (mean, variance): (Vec<f64>, Vec<f64>) =
-        pixels.iter().map(PixelEstimate::indirect_moments).unzip();
-    let (mean, variance) = indirect_filter::filter(
+    let mean: Vec<f64> = pixels.iter().map(PixelEstimate::indirect_mean).collect();
+    let filtered = indirect_filter::filter(
         &mean,
-        &variance,
         &surface,
         w,
         world.spec.render.indirect_filter_px as usize,
     );
-    for (p, (m, v)) in pixels.iter_mut().zip(mean.into_iter().zip(variance)) {
-        p.replace_indirect(m, v);
+    for (p, m) in pixels.iter_mut().zip(filtered) {
+        p.replace_indirect(m);
     }
 }
 

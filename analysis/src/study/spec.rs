@@ -130,11 +130,12 @@ pub struct RenderPlan {
     /// estimate). Absent: 0, not filtered.
     #[serde(default, skip_serializing_if = "is_zero_u32")]
     pub indirect_filter_px: u32,
-    /// How every image is exposed: `"sun_facing"` (the default: a fixed exposure that puts a
-    /// flat facet facing the Sun at 0.9 of full scale, so that every image has the same DN per
-    /// unit radiance, as the paper's renderer gives with its Sun of fixed strength) or
-    /// `"auto"` (the brightest pixel of each image at 0.9 of full scale).
-    #[serde(default)]
+    /// How every image is exposed: `"auto"` (the default: the brightest pixel of each image at
+    /// 0.9 of full scale) or `"sun_facing"` (a fixed exposure that puts a flat facet facing the
+    /// Sun at 0.9 of full scale, so that every image has the same DN per unit radiance, as the
+    /// paper's renderer gives with its Sun of fixed strength). Left out of the render key at
+    /// its default, so stores made before it existed stay current.
+    #[serde(default, skip_serializing_if = "is_auto")]
     pub exposure: ExposurePlan,
     /// ADC bits of the sensor image (PNG).
     #[serde(default = "default_bits")]
@@ -174,11 +175,11 @@ pub struct RenderPlan {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ExposurePlan {
-    /// A Sun-facing facet at 0.9 of full scale: the same gain for every image.
-    #[default]
-    SunFacing,
     /// Each image's brightest pixel at 0.9 of full scale.
+    #[default]
     Auto,
+    /// A Sun-facing facet at 0.9 of full scale: the same gain for every image.
+    SunFacing,
 }
 
 /// What `--quick` changes: a small image and few samples.
@@ -204,6 +205,10 @@ impl Default for QuickPlan {
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
+}
+
+fn is_auto(e: &ExposurePlan) -> bool {
+    *e == ExposurePlan::Auto
 }
 
 fn is_zero_u32(x: &u32) -> bool {
