@@ -4,7 +4,7 @@ method's CEE at candidate settings against a plain path-traced reference of the 
 
     python3 analysis/scripts/criterion.py [--out out/criterion] [--only CELLS] [--views x,y,z]
         [--settings default,reference-64,...]   # candidates, in order (SETTINGS below)
-        [--reference plain1024] [--spread-seed plain1024-seed2]
+        [--reference plain1024] [--spread-seed plain1024-seed2] [--exposure auto|sun_facing]
 
 Writes one study spec per setting (scenes/studies/paper.toml with its `[render]` sampling
 keys replaced), runs `study run` on each over the sample (resumable: a rerun reuses every
@@ -80,18 +80,18 @@ FIXED_BOUNDS = {"cob": 0.05, "iwc": 0.05, "cls": 0.1}
 MEAN_BOUND = 0.05
 
 
-def spec_for(label, out):
-    """The paper spec with `label`'s sampling keys (the others removed)."""
+def spec_for(label, out, exposure):
+    """The paper spec with `label`'s sampling keys (the others removed) and `exposure`."""
     text = PAPER.read_text()
-    for key in SAMPLING_KEYS:
+    for key in SAMPLING_KEYS + ["exposure"]:
         text = re.sub(rf"^{key} = .*\n", "", text, flags=re.M)
-    keys = {"seed": 1, **SETTINGS[label]}
+    keys = {"seed": 1, **SETTINGS[label], "exposure": exposure}
     lines = "".join(f"{k} = {json.dumps(v)}\n" for k, v in keys.items())
     text, n = re.subn(r"^(max_bounces = .*\n)", rf"\1{lines}", text, count=1, flags=re.M)
     assert n == 1, "the paper spec has a max_bounces line"
     shapes = (ROOT / "scenes" / "shapes").as_posix()
     text = re.sub(r'^shapes = ".*"', f'shapes = "{shapes}"', text, count=1, flags=re.M)
-    path = out / f"paper-{label}.toml"
+    path = out / f"paper-{label}-{exposure}.toml"
     path.write_text(text)
     return path
 
@@ -145,6 +145,8 @@ def main():
     ap.add_argument("--spread-seed", default="plain1024-seed2",
                     help="the reference's setting with another seed (its seed-to-seed spread); "
                          "'none': not measured, EF and cls-bin then held to 0")
+    ap.add_argument("--exposure", default="auto", choices=["auto", "sun_facing"],
+                    help="every run's exposure (the same for the reference and the candidates)")
     ap.add_argument("--study", default=str(ROOT / "target" / "release" / "study"))
     args = ap.parse_args()
     out = pathlib.Path(args.out)
@@ -157,8 +159,8 @@ def main():
         ap.error(f"unknown settings {unknown}: choose from {sorted(SETTINGS)}")
     results, seconds, spent = {}, {}, {}
     for label in labels:
-        spec = spec_for(label, out)
-        run_dir = out / label
+        spec = spec_for(label, out, args.exposure)
+        run_dir = out / (label if args.exposure == "auto" else f"{label}-{args.exposure}")
         run_dir.mkdir(exist_ok=True)
         cube = run_dir / "cube"
         if not cube.exists():
