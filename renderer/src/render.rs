@@ -133,7 +133,14 @@ pub fn render_in_memory(
     let radiance =
         render_cancellable(world, spp, layers, progress, cancel).ok_or(RenderError::Cancelled)?;
     let (w, h) = (radiance.width as usize, radiance.height as usize);
-    let sensor = expose(&radiance.radiance, w, h, &spec.sensor, spec.seed);
+    let sensor = expose(
+        &radiance.radiance,
+        w,
+        h,
+        &spec.sensor,
+        world.sun_facing_radiance(),
+        spec.seed,
+    );
     let seconds = start.elapsed().as_secs_f64();
     if sensor.blank {
         warnings.push("the body is not visible: the image is blank".into());

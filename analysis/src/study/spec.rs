@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 
 use super::cube::spec::Coord;
 use super::cube::{CubeSpec, parse_coords, plan};
-pub use super::render_plan::{QuickPlan, RenderPlan};
+pub use super::render_plan::{ExposurePlan, QuickPlan, RenderPlan};
 use super::sweep_spec::SweepSpec;
 use super::view::View;
 use crate::error::{AnalysisError, Result};
