@@ -11,6 +11,9 @@
 //! A spec built in code names no file: its `path` is [`IN_CODE`] unless the caller sets one,
 //! and a relative mesh path is resolved against [`SceneSpec::base_dir`] (empty by default:
 //! the working directory).
+//!
+//! [`SceneSpec::to_toml`] (`write`) writes a spec back as a scene file that reads back to the
+//! same spec, so that a scene built in code can be rendered and varied as a file.
 
 pub mod body;
 pub mod camera;
@@ -18,6 +21,7 @@ pub mod sensor;
 pub mod settings;
 pub mod sun;
 mod toml_file;
+mod write;
 
 use std::path::{Path, PathBuf};
 

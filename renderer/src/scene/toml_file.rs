@@ -19,7 +19,7 @@ use crate::brdf::BrdfSpec;
 #[serde(deny_unknown_fields)]
 pub(super) struct RawScene {
     name: String,
-    seed: Option<u64>,
+    seed: Option<RawSeed>,
     units: Option<String>,
     camera: RawCamera,
     sun: RawSun,
@@ -27,6 +27,29 @@ pub(super) struct RawScene {
     render: Option<RawRender>,
     sensor: Option<RawSensor>,
     output: Option<RawOutput>,
+}
+
+/// A seed: a TOML integer, or its decimal digits as a string for seeds above TOML's largest
+/// integer (2⁶³ − 1), as [`SceneSpec::to_toml`] writes them.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawSeed {
+    Integer(i64),
+    Digits(String),
+}
+
+impl RawSeed {
+    fn into_seed(self) -> Result<u64, Invalid> {
+        match self {
+            RawSeed::Integer(n) => unsigned("seed", n),
+            RawSeed::Digits(text) => text.trim().parse().or_else(|_| {
+                bad(
+                    "seed",
+                    format!("must be an integer in [0, 2^64 - 1] (or its digits as a string), got {text:?}"),
+                )
+            }),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -157,7 +180,7 @@ impl RawScene {
             path: path.to_path_buf(),
             base_dir: path.parent().unwrap_or(Path::new("")).to_path_buf(),
             name: self.name.trim().to_string(),
-            seed: self.seed.unwrap_or(d.seed),
+            seed: self.seed.map_or(Ok(d.seed), RawSeed::into_seed)?,
             units: self.units.unwrap_or(d.units),
             camera: self.camera.into_spec().map_err(prefixed("camera"))?,
             sun: self.sun.into_spec().map_err(prefixed("sun"))?,
