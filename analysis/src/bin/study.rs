@@ -14,12 +14,16 @@
 //!   (base models, morphed intermediates, `cube.json`, contact sheet), or only the models at the
 //!   given coordinates. Without `--shapes` the built-in analog shapes are used and labelled as
 //!   such. Resumes: up-to-date models are kept.
+//! - `study scene SPEC --only L-R-C,... [--view x,y,z] [--quick] --out DIR`: the scene of each
+//!   of those study images as a `render-scene` TOML (`DIR/l-r-c_view.toml`, the model's OBJ
+//!   beside it), which renders the study's PNG and EXR byte for byte.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::OnceLock;
 
 use analysis::study::cube::{BuildOptions, Progress, build_cube, parse_coords};
+use analysis::study::scene_files::{SceneFilesOptions, write_scene_files};
 use analysis::study::{
     RunOptions, RunProgress, Shard, StudyOutcome, StudySpec, View, merge, run_study, run_sweep,
 };
@@ -45,6 +49,31 @@ enum Command {
     Report(ReportArgs),
     /// Build the shape hyper-cube of a study spec (its `[cube]`, e.g. scenes/studies/paper.toml).
     Cube(CubeArgs),
+    /// Write the scene of study images as render-scene TOML files (model OBJ beside them):
+    /// `render-scene DIR/l-r-c_view.toml` gives the study's image byte for byte.
+    Scene(SceneArgs),
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// The study spec (TOML), e.g. scenes/studies/paper.toml.
+    spec: PathBuf,
+    /// Output directory: `l-r-c_view.toml` per image, `l-r-c.obj` per model, and `cube/`
+    /// (the cube builder's, reused on a rerun).
+    #[arg(long)]
+    out: PathBuf,
+    /// The models, by cube coordinates: `1-5-5,9-5-5` (or `1,5,5;9,5,5`).
+    #[arg(long, value_name = "L-R-C,...")]
+    only: String,
+    /// The views: `x,y,z` (default: the spec's).
+    #[arg(long, value_name = "V,...")]
+    view: Option<String>,
+    /// The scenes of a `--quick` run: the spec's [render.quick] resolution and samples.
+    #[arg(long)]
+    quick: bool,
+    /// Worker threads for building the models (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args)]
@@ -112,6 +141,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => run(args, true),
         Command::Report(args) => report(args),
         Command::Cube(args) => cube(args),
+        Command::Scene(args) => scene(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -131,6 +161,52 @@ fn parse_only(text: Option<&str>) -> anyhow::Result<Option<Vec<[u8; 3]>>> {
     text.map(parse_coords)
         .transpose()
         .map_err(|e| anyhow::anyhow!("--only: {e}"))
+}
+
+/// A `--views`/`--view` list `x,y,z`, if given.
+fn parse_views(option: &str, text: Option<&str>) -> anyhow::Result<Option<Vec<View>>> {
+    text.map(|t| {
+        t.split(',')
+            .map(|v| {
+                View::parse(v).ok_or_else(|| anyhow::anyhow!("{option}: {v:?} is not x, y or z"))
+            })
+            .collect::<anyhow::Result<Vec<View>>>()
+    })
+    .transpose()
+}
+
+fn scene(args: SceneArgs) -> anyhow::Result<()> {
+    set_threads(args.threads)?;
+    let spec = StudySpec::load(&args.spec)?;
+    let cells = parse_coords(&args.only).map_err(|e| anyhow::anyhow!("--only: {e}"))?;
+    let views =
+        parse_views("--view", args.view.as_deref())?.unwrap_or_else(|| spec.study.views.clone());
+    if spec.study.shapes.is_none() {
+        eprintln!(
+            "the spec names no shapes: using the built-in ANALOG shapes (not the real models)"
+        );
+    }
+    let opts = SceneFilesOptions {
+        out_dir: args.out.clone(),
+        quick: args.quick,
+        cells,
+        views,
+    };
+    let progress = |p: RunProgress| {
+        if let RunProgress::Stage(s) = p {
+            eprintln!("{s}");
+        }
+    };
+    let written = write_scene_files(&spec, &args.spec, &opts, &progress)
+        .map_err(|e| about_file(&args.spec, "writing the scenes of", e))?;
+    for path in &written {
+        println!("wrote {}", path.display());
+    }
+    println!(
+        "render one with `render-scene {} --out DIR`",
+        written[0].display()
+    );
+    Ok(())
 }
 
 fn run(args: RunArgs, sweep: bool) -> anyhow::Result<()> {
@@ -154,17 +230,7 @@ fn run(args: RunArgs, sweep: bool) -> anyhow::Result<()> {
         .transpose()
         .map_err(|e| anyhow::anyhow!("--shard: {e}"))?;
     let only = parse_only(args.only.as_deref())?;
-    let views = args
-        .views
-        .as_deref()
-        .map(|t| {
-            t.split(',')
-                .map(|v| {
-                    View::parse(v).ok_or_else(|| anyhow::anyhow!("--views: {v:?} is not x, y or z"))
-                })
-                .collect::<anyhow::Result<Vec<View>>>()
-        })
-        .transpose()?;
+    let views = parse_views("--views", args.views.as_deref())?;
     if spec.study.shapes.is_none() {
         eprintln!(
             "the spec names no shapes: using the built-in ANALOG shapes (not the real models)"

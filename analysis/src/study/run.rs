@@ -401,6 +401,7 @@ pub fn run_study(
     let renders = out.join("renders");
     let estimates = out.join("estimates");
     create_dirs(&[&cube_dir, &renders, &estimates])?;
+    super::stale::remove_stale_temporaries(out)?;
     let plan = plan_of(spec, opts.quick);
     let views: Vec<View> = opts
         .views

@@ -896,6 +896,7 @@ pub fn run_sweep(
     let out = &opts.out_dir;
     let cube_dir = out.join("cube");
     create_dirs(&[&cube_dir])?;
+    super::stale::remove_stale_temporaries(out)?;
     let base = plan_of(spec, opts.quick);
     let points = sweep
         .points(&base, opts.quick)
