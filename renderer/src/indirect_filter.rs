@@ -55,7 +55,7 @@ pub fn filter(
 ) -> (Vec<f64>, Vec<f64>) {
     let n = mean.len();
     assert!(
-        variance.len() == n && surface.len() == n && width > 0 && n % width == 0,
+        variance.len() == n && surface.len() == n && width > 0 && n.is_multiple_of(width),
         "one mean, variance and guide per pixel of whole rows"
     );
     let height = n / width;
