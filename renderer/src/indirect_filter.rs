@@ -59,7 +59,7 @@ pub fn filter(
 ) -> Vec<f64> {
     let n = mean.len();
     assert!(
-        surface.len() == n && width > 0 && n % width == 0,
+        surface.len() == n && width > 0 && n.is_multiple_of(width),
         "one estimate and guide per pixel of whole rows"
     );
     let height = n / width;
