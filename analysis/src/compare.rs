@@ -1,7 +1,7 @@
 //! Image-versus-reference comparison: how closely a rendered radiance image matches a reference
 //! rendering of the same scene (for the Mitsuba 3 validation of `validation/`).
 //!
-//! Both images are single-channel, row-major, `width × height` radiance images (CONVENTIONS §4).
+//! Both images are single-channel, row-major, `width × height` radiance images (docs/conventions.md §4).
 //! Two thresholds, each relative to the reference's peak over the compared region and applied
 //! alike to both images: a pixel is *lit* above `lit_threshold × peak` and inside the
 //! *silhouette* above `silhouette_threshold × peak` (both 2 % by default). Below a few percent
@@ -15,7 +15,7 @@
 //!   `|test − ref| / ref` over pixels lit in both;
 //! - `rel_rmse = sqrt(mean((test − ref)²)) / mean(ref)`, both means over pixels lit in either;
 //! - `cob_test`, `cob_ref`: centre of brightness `(Σ I·(i + 0.5), Σ I·(j + 0.5)) / Σ I` in the
-//!   continuous image coordinates of CONVENTIONS §1, over the region, no threshold;
+//!   continuous image coordinates of docs/conventions.md §1, over the region, no threshold;
 //!   `cob_diff_px` is the distance between them;
 //! - `iou`: intersection over union of the two silhouettes.
 //!

@@ -2,7 +2,7 @@
 //! ground-truth sidecars, the centroiding methods (CoB, IWC, CLS, EF), the centre-of-mass
 //! error (CEE), image-versus-reference comparison, and the study harness.
 //!
-//! Positions follow `CONVENTIONS.md` §1 (pixel centres at `i + 0.5`); results follow §6.
+//! Positions follow `docs/conventions.md` §1 (pixel centres at `i + 0.5`); results follow §6.
 
 pub mod compare;
 pub mod ellipse;

@@ -1,4 +1,4 @@
-//! The lighting a method may know: phase angle and Sun azimuth (CONVENTIONS §2).
+//! The lighting a method may know: phase angle and Sun azimuth (docs/conventions.md §2).
 
 use renderer::camera::sun_in_frame;
 

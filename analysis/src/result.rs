@@ -1,4 +1,4 @@
-//! One method's result for one image (CONVENTIONS §6), and its JSON and CSV forms.
+//! One method's result for one image (docs/conventions.md §6), and its JSON and CSV forms.
 
 use serde::{Deserialize, Serialize};
 

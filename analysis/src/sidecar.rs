@@ -1,4 +1,4 @@
-//! The ground-truth sidecar (`NAME.json` beside `NAME.png` / `NAME.exr`, CONVENTIONS §5): the
+//! The ground-truth sidecar (`NAME.json` beside `NAME.png` / `NAME.exr`, docs/conventions.md §5): the
 //! renderer's one schema ([`renderer::sidecar`], read leniently: every field optional, unknown
 //! fields ignored), plus what the analysis derives from it ([`SidecarExt`]: the lighting and the
 //! methods' [`Context`]).

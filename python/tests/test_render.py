@@ -18,7 +18,7 @@ from conftest import SCENES, resolved_scene, run_tool
 
 
 def exact_lambert_image(resolved: dict, grid: int = 8) -> tuple[np.ndarray, np.ndarray]:
-    """The exact mean radiance of each pixel of a Lambertian sphere (CONVENTIONS §3:
+    """The exact mean radiance of each pixel of a Lambertian sphere (docs/conventions.md §3:
     L = E·(albedo/π)·μ0, integrated on a `grid`² midpoint grid), and the pixels wholly on the
     lit disc (all corners on the sphere and lit), where the comparison is made. The same
     closed form as renderer/src/closed_form.rs, computed independently here."""

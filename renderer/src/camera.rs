@@ -1,4 +1,4 @@
-//! The pinhole camera of CONVENTIONS §1 (OpenCV frame: z forward, x right, y down).
+//! The pinhole camera of docs/conventions.md §1 (OpenCV frame: z forward, x right, y down).
 
 use glam::DVec3;
 
@@ -105,7 +105,7 @@ impl Camera {
 }
 
 impl Camera {
-    /// The frame of the line of sight to `com` (CONVENTIONS §2 measures phase and azimuth at
+    /// The frame of the line of sight to `com` (docs/conventions.md §2 measures phase and azimuth at
     /// the centre of mass): `z'` = the unit vector from the camera to `com`, and `x'`, `y'` the
     /// camera's `x`, `y` carried to `z'` by the minimal rotation (about `z × z'`), so that on
     /// the image near `com` they still point along +u and +v. On the boresight this is the
@@ -127,7 +127,7 @@ impl Camera {
     }
 }
 
-/// Sun direction from phase and azimuth at the centre of mass (CONVENTIONS §2):
+/// Sun direction from phase and azimuth at the centre of mass (docs/conventions.md §2):
 /// `s = cos α·(−z') + sin α·(cos az·x' − sin az·y')` in the line-of-sight frame of
 /// [`Camera::line_of_sight_frame`]. So `α` is exactly the angle at `com` between the Sun and
 /// the camera, and `az` is measured from image +u toward image up at `com`'s image, wherever

@@ -1,7 +1,7 @@
 //! Exact images of analytic spheres, the reference the renderer is tested against.
 //!
 //! A sphere under a directional Sun, seen by a pinhole camera, has a closed-form radiance at
-//! every image point (CONVENTIONS §3, single scattering): the ray through the point meets the
+//! every image point (docs/conventions.md §3, single scattering): the ray through the point meets the
 //! sphere at a known normal, and `L = E·f_r·μ0`. Each pixel's value is the mean over its area,
 //! integrated here on a fine midpoint grid (much finer where the limb crosses the pixel), a
 //! sampling scheme unrelated to the renderer's.
@@ -17,7 +17,7 @@ use crate::brdf::BrdfSpec;
 use crate::camera::Camera;
 
 /// Single-scattering radiance `L = E·f_r·μ0` of a surface point, from the closed forms of
-/// CONVENTIONS §3 (the principled and Hapke models are evaluated through their BRDFs).
+/// docs/conventions.md §3 (the principled and Hapke models are evaluated through their BRDFs).
 pub fn single_scatter_radiance(
     brdf: &BrdfSpec,
     n: DVec3,

@@ -5,7 +5,7 @@
 //! analytic shape, [`geometry`]) with a reflectance model ([`brdf`]). The [`integrator`] turns
 //! it into a radiance image, the [`sensor`] model into digital numbers, and [`render`] writes
 //! both ([`format`](mod@format)) with the ground-truth [`sidecar`]. Conventions are those of the project's
-//! `CONVENTIONS.md`; [`closed_form`] gives exact sphere images to test against.
+//! `docs/conventions.md`; [`closed_form`] gives exact sphere images to test against.
 
 pub mod adaptive;
 pub mod brdf;

@@ -1,4 +1,4 @@
-//! The ground-truth sidecar (`NAME.json`, CONVENTIONS §5) written beside every image: the one
+//! The ground-truth sidecar (`NAME.json`, docs/conventions.md §5) written beside every image: the one
 //! schema the renderer writes and every reader (the analysis, the study) reads.
 //!
 //! Reading is lenient, so sidecars from other tools or older versions still read: unknown
@@ -31,7 +31,7 @@ pub struct CameraRecord {
     pub up: [f64; 3],
 }
 
-/// The Sun, in both forms of CONVENTIONS §2.
+/// The Sun, in both forms of docs/conventions.md §2.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SunRecord {

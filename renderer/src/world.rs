@@ -320,7 +320,7 @@ pub struct ResolvedScene {
     pub output: OutputSpec,
 }
 
-/// The camera with its target and frame resolved (CONVENTIONS §1).
+/// The camera with its target and frame resolved (docs/conventions.md §1).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ResolvedCamera {
     /// Width and height in pixels.
@@ -347,7 +347,7 @@ pub struct ResolvedCamera {
     pub z: DVec3,
 }
 
-/// The Sun in both forms of CONVENTIONS §2, and how the scene gave it.
+/// The Sun in both forms of docs/conventions.md §2, and how the scene gave it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ResolvedSun {
     /// Unit vector from the centre of mass toward the Sun.

@@ -1,4 +1,4 @@
-//! Renders of analytic spheres against their exact images (CONVENTIONS §3), for Lambert and
+//! Renders of analytic spheres against their exact images (docs/conventions.md §3), for Lambert and
 //! Lommel–Seeliger at phase 0–150°, several Sun azimuths, off-centre, on non-square images.
 //!
 //! Acceptance: at 256 spp, mean relative error over fully covered lit pixels < 0.1 %, total

@@ -92,7 +92,7 @@ fn cob_and_iwc_offsets_match_the_closed_forms() {
 }
 
 /// A sphere well off the boresight (its centre at u = 50 px, the camera pointed at the origin)
-/// at phase 0 is lit from the camera as seen from its centre (CONVENTIONS §2), so CLS, which
+/// at phase 0 is lit from the camera as seen from its centre (docs/conventions.md §2), so CLS, which
 /// assumes the recorded phase, finds its centre; lit from the boresight instead, its real
 /// phase would be 3.8° and CLS would be pulled off by the unmodelled crescent.
 #[test]

@@ -1,4 +1,4 @@
-"""Reflectance models of CONVENTIONS section 3 that Mitsuba 3 has no plugin for, as Python BSDFs.
+"""Reflectance models of docs/conventions.md §3 that Mitsuba 3 has no plugin for, as Python BSDFs.
 
 Import this module only after ``mi.set_variant()``: the classes derive from the variant's
 ``mi.BSDF``. ``register()`` makes them loadable as ``{"type": "lommel_seeliger", ...}``,
@@ -117,7 +117,7 @@ class McEwen(_OneSidedDiffuse):
 
 
 class Hapke(_OneSidedDiffuse):
-    """Hapke (2012) as CONVENTIONS' f_r = r/μ0.
+    """Hapke (2012) as docs/conventions.md §3's f_r = r/μ0.
 
     Properties (all floats; the renderer's resolved brdf table, see render.py): w, b, c,
     bs0, hs (shadow-hiding amplitude, width), bc0, hc (coherent backscatter), theta_bar_deg, k.

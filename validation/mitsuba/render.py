@@ -8,7 +8,7 @@ Scenes are read through `render-scene --resolved` (see ``scene.py``), so both re
 same camera, Sun direction, body and defaults.
 
 For each scene it writes ``DIR/NAME.exr`` (one float32 channel ``Y``: mean radiance over each
-pixel's area, W/(m²·sr), as CONVENTIONS section 4 asks) and ``DIR/NAME.json`` (what was rendered:
+pixel's area, W/(m²·sr), as docs/conventions.md §4 asks) and ``DIR/NAME.json`` (what was rendered:
 variant, spp, seeds, the camera frame, the Sun direction in the world frame, the centre of mass,
 and the render time). Outputs are written under a temporary name and renamed.
 
@@ -73,7 +73,7 @@ def grey(mi, value: float):
 
 
 def bsdf_dict(mi, brdf: dict) -> dict:
-    """The Mitsuba BSDF for a scene's brdf table (CONVENTIONS section 3)."""
+    """The Mitsuba BSDF for a scene's brdf table (docs/conventions.md §3)."""
     model = brdf["model"]
     if model == "lambert":
         return {"type": "diffuse", "reflectance": grey(mi, brdf["albedo"])}

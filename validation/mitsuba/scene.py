@@ -31,7 +31,7 @@ class SceneError(Exception):
 
 @dataclass
 class Camera:
-    """Pinhole camera of CONVENTIONS section 1 (OpenCV axes: x right, y down, z forward)."""
+    """Pinhole camera of docs/conventions.md §1 (OpenCV axes: x right, y down, z forward)."""
 
     width: int
     height: int
@@ -45,7 +45,7 @@ class Camera:
     z: np.ndarray
 
     def project(self, p: np.ndarray) -> tuple[float, float]:
-        """Continuous image coordinates (u, v) of a world point (CONVENTIONS section 1)."""
+        """Continuous image coordinates (u, v) of a world point (docs/conventions.md §1)."""
         d = p - self.position
         X, Y, Z = float(d @ self.x), float(d @ self.y), float(d @ self.z)
         return (self.width / 2.0 + self.f_px * X / Z, self.height / 2.0 + self.f_px * Y / Z)

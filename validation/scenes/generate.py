@@ -102,7 +102,7 @@ def fit_mesh(verts, direction):
     d /= np.linalg.norm(d)
     radius = float(np.linalg.norm(verts, axis=1).max())
     pos = 10.0 * radius * d
-    # The camera frame of CONVENTIONS section 1: z toward look_at (the origin), x = z × up,
+    # The camera frame of docs/conventions.md §1: z toward look_at (the origin), x = z × up,
     # y = z × x (image down).
     cz = -pos / np.linalg.norm(pos)
     cx = np.cross(cz, np.array([0.0, 0.0, 1.0]))

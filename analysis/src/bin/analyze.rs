@@ -1,7 +1,7 @@
 //! `analyze IMAGE... [--methods cob,iwc,cls,ef] [--json | --csv] [--phase-deg A --azimuth-deg Z]`
 //!
 //! Runs centroiding methods on PNG (8/16-bit), JPEG or EXR images and prints one result per image and
-//! method (CONVENTIONS §6). Each image's sidecar (same stem, `.json`) gives the lighting, the
+//! method (docs/conventions.md §6). Each image's sidecar (same stem, `.json`) gives the lighting, the
 //! focal length, the body's size and the true centre; command-line values override it.
 
 use std::path::{Path, PathBuf};

@@ -48,7 +48,7 @@ pub struct Context {
     pub body_radius: Option<f64>,
 }
 
-/// A method's answer for one image, in image coordinates (CONVENTIONS §1).
+/// A method's answer for one image, in image coordinates (docs/conventions.md §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
     pub u: f64,

@@ -22,7 +22,7 @@ pub struct RenderPlan {
     /// Phase angle, degrees.
     #[serde(default)]
     pub phase_deg: f64,
-    /// Sun azimuth in the image, degrees (CONVENTIONS §2).
+    /// Sun azimuth in the image, degrees (docs/conventions.md §2).
     #[serde(default)]
     pub azimuth_deg: f64,
     /// Reflectance model of every body.

@@ -32,7 +32,7 @@ pub struct Row {
     pub method: String,
     /// Whether the method is the paper's form (else this project's variant).
     pub paper_form: bool,
-    /// Estimated centre, image coordinates (CONVENTIONS §1); `None` when refused.
+    /// Estimated centre, image coordinates (docs/conventions.md §1); `None` when refused.
     pub u: Option<f64>,
     /// See `u`.
     pub v: Option<f64>,

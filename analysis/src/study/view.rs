@@ -101,7 +101,7 @@ mod tests {
         for v in View::ALL {
             let z = -v.axis();
             assert!(z.cross(v.up()).length() > 0.99, "{v}");
-            // CONVENTIONS §1: x = z × up, y = z × x; image up (−y) is the up hint.
+            // docs/conventions.md §1: x = z × up, y = z × x; image up (−y) is the up hint.
             let x = z.cross(v.up()).normalize();
             let y = z.cross(x);
             assert!((-y - v.up()).length() < 1e-12, "{v}");

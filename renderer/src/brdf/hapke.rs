@@ -55,10 +55,10 @@
 //!
 //! # In the project's convention
 //!
-//! CONVENTIONS §3 gives each model as `f_r` in the local frame, single-bounce radiance
+//! docs/conventions.md §3 gives each model as `f_r` in the local frame, single-bounce radiance
 //! `L = E·f_r·μ0` for irradiance `E` on a plane normal to the Sun's beam. Hapke's `r` is the
 //! radiance per unit such irradiance (`I = J·r`), so **`f_r = r / μ0`**, the same relation that
-//! turns Lommel–Seeliger's `r = (w/4π) μ0/(μ0+μ)` into CONVENTIONS' `f_r = w/(4π(μ0+μ))`. Because
+//! turns Lommel–Seeliger's `r = (w/4π) μ0/(μ0+μ)` into docs/conventions.md §3's `f_r = w/(4π(μ0+μ))`. Because
 //! `S` carries a factor `μ0`, the division is exact at grazing incidence:
 //!
 //! ```text
@@ -69,7 +69,7 @@
 //! with `x_min` the smaller of `i`, `e` (its cosine `μ_min`). This is reciprocal: exchanging
 //! `i` and `e` exchanges `μ0e` and `μe` (Hapke 1984's two cases map onto each other), `S/μ0`
 //! is symmetric, the H-function product is symmetric, and `p`, `B_SH`, `B_CB` depend on `g`
-//! only. `w` is the single-scattering albedo (CONVENTIONS' `ϖ` of Lommel–Seeliger): with
+//! only. `w` is the single-scattering albedo (docs/conventions.md §3's `ϖ` of Lommel–Seeliger): with
 //! `b = 0`, `B0 = 0`, `Bc0 = 0`, `θ̄ = 0`, `K = 1` the model is Lommel–Seeliger times the
 //! multiple-scattering factor, `f_r = w/(4π(μ0+μ)) · H(μ0) H(μ)`.
 //!

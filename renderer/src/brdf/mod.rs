@@ -1,4 +1,4 @@
-//! Reflectance models (CONVENTIONS §3), one file per model behind the [`Brdf`] trait.
+//! Reflectance models (docs/conventions.md §3), one file per model behind the [`Brdf`] trait.
 //!
 //! Every model works in a local shading frame whose `z` axis is the surface normal; directions
 //! point away from the surface (`wo` toward the viewer or the previous vertex, `wi` toward the
@@ -10,7 +10,7 @@
 //! of the model; [`Brdf::eval`] and [`Brdf::pdf`] remain for next-event estimation and tests.
 //! The warps the models sample with are in [`crate::sampling`].
 //!
-//! Hapke's model ([`hapke`]) extends CONVENTIONS §3: planetary photometry gives it as the
+//! Hapke's model ([`hapke`]) extends docs/conventions.md §3: planetary photometry gives it as the
 //! bidirectional reflectance `r` (radiance per unit irradiance normal to the beam), which is
 //! `f_r·μ0` in the convention's terms, so the model implements `f_r = r/μ0`; its `w` is the
 //! single-scattering albedo `ϖ` of Lommel–Seeliger, to which it reduces (times `H(μ0) H(μ)`)

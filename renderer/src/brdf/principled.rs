@@ -6,7 +6,7 @@
 //!   `F_D90 = 0.5 + 2·roughness·(ωi·h)²` (includes the retro-reflection lobe);
 //! - specular: GGX `D`, separable Smith masking `G = G1(ωi)·G1(ωo)`:
 //!   `f = D·G·F / (4 μ0 μ)`, `α = max(roughness², 10⁻³)`, with the Fresnel term of both
-//!   references (CONVENTIONS §3; Mitsuba's `principled_fresnel` with no specular tint, Cycles'
+//!   references (docs/conventions.md §3; Mitsuba's `principled_fresnel` with no specular tint, Cycles'
 //!   Principled v1 up to the metallic blend):
 //!   `F = (1 − metallic)·F_d(ωi·h, η) + metallic·(c + (1 − c)(1 − ωi·h)^5)`,
 //!   the exact unpolarised dielectric term `F_d` for the dielectric part and Schlick's

@@ -10,7 +10,7 @@
 //! compression and the `Sub` filter, EXR run-length encoded in increasing scan-line order.
 //!
 //! The centre of brightness ([`centre_of_brightness`]) over pixel centres `(i + 0.5, j + 0.5)`
-//! (CONVENTIONS §1) with weights `w`:
+//! (docs/conventions.md §1) with weights `w`:
 //! `u = Σ w·(i + 0.5) / Σ w`, `v = Σ w·(j + 0.5) / Σ w`.
 
 use std::io::{Seek, Write};
@@ -28,7 +28,7 @@ use crate::error::{RenderError, Result};
 use crate::output::write_atomically;
 
 /// A single-channel image, row-major: pixel `(col i, row j)` is `data[j * width + i]` and covers
-/// `[i, i+1) × [j, j+1)` in image coordinates (CONVENTIONS §1).
+/// `[i, i+1) × [j, j+1)` in image coordinates (docs/conventions.md §1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Image {
     /// Width in pixels.

@@ -7,7 +7,7 @@
 //! * [`mesh_file`]: which reader a shape-model file gets (by extension, checked by content):
 //!   [`obj`], [`ply`] (ASCII and
 //!   binary), Gaskell's [`icq`] and vertex/facet [`plate_table`]s.
-//! * The ground-truth sidecar is the crate's `sidecar` module (CONVENTIONS §5): one schema,
+//! * The ground-truth sidecar is the crate's `sidecar` module (docs/conventions.md §5): one schema,
 //!   written by the renderer and read leniently by everyone.
 
 pub mod icq;

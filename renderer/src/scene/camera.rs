@@ -1,4 +1,4 @@
-//! The camera of a scene (`[camera]`, CONVENTIONS §1): where it is, where it looks, its image.
+//! The camera of a scene (`[camera]`, docs/conventions.md §1): where it is, where it looks, its image.
 
 use glam::DVec3;
 use serde::Serialize;
@@ -15,7 +15,7 @@ pub enum LookAt {
     CenterOfMass,
 }
 
-/// Pinhole camera (CONVENTIONS §1).
+/// Pinhole camera (docs/conventions.md §1).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct CameraSpec {
     /// Width and height in pixels.

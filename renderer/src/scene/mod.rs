@@ -1,5 +1,5 @@
 //! Scenes as values: the typed [`SceneSpec`] a render is made from, built in code or read from
-//! the TOML format of CONVENTIONS §7 (plus documented extensions).
+//! the TOML format of docs/conventions.md §7 (plus documented extensions).
 //!
 //! One file per part: [`camera`], [`sun`], [`body`], [`sensor`], [`settings`] (sampling and
 //! EXR layers). Each part's spec has a `Default` and checks itself (`validate`, returning the

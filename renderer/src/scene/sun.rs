@@ -1,4 +1,4 @@
-//! The Sun of a scene (`[sun]`, CONVENTIONS §2): a directional source, given either as a world
+//! The Sun of a scene (`[sun]`, docs/conventions.md §2): a directional source, given either as a world
 //! direction or as phase angle and image azimuth at the body's centre of mass.
 
 use glam::DVec3;
@@ -13,7 +13,7 @@ pub enum SunDirection {
     /// Vector from the body's centre of mass toward the Sun, world frame (normalised when the
     /// world is built).
     World(DVec3),
-    /// Phase angle and image azimuth at the centre of mass (CONVENTIONS §2), degrees; see
+    /// Phase angle and image azimuth at the centre of mass (docs/conventions.md §2), degrees; see
     /// [`crate::camera::sun_from_phase_azimuth`] for the frame they are measured in.
     PhaseAzimuth {
         /// Phase angle α in [0, 180].

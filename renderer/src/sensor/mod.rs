@@ -1,4 +1,4 @@
-//! The sensor model (CONVENTIONS §4): optical blur → exposure → noise → ADC.
+//! The sensor model (docs/conventions.md §4): optical blur → exposure → noise → ADC.
 //!
 //! Radiance (W/(m²·sr)) is blurred by a normalised PSF (dark outside the image), converted to
 //! electrons (`electrons = exposure · radiance`), given Poisson shot noise, Poisson dark

@@ -1,4 +1,4 @@
-//! The sensor of a scene (`[sensor]`, CONVENTIONS §4): exposure, ADC, noise, blur and the
+//! The sensor of a scene (`[sensor]`, docs/conventions.md §4): exposure, ADC, noise, blur and the
 //! encoding of the sensor image.
 
 use serde::Serialize;
@@ -98,7 +98,7 @@ pub enum ImageFormat {
     },
 }
 
-/// The sensor model (CONVENTIONS §4).
+/// The sensor model (docs/conventions.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SensorSpec {
     /// ADC bits (1–16).
