@@ -67,10 +67,10 @@ pub fn filter(
     out.par_chunks_mut(width)
         .enumerate()
         .for_each(|(row, row_out)| {
-            for col in 0..width {
+            for (col, out) in row_out.iter_mut().enumerate() {
                 let k = row * width + col;
                 let Some(p) = surface[k] else {
-                    row_out[col] = mean[k];
+                    *out = mean[k];
                     continue;
                 };
                 let (mut sum, mut count) = (0.0, 0u32);
@@ -86,7 +86,7 @@ pub fn filter(
                     }
                 }
                 // The pixel itself always passes, so `count ≥ 1`.
-                row_out[col] = sum / count as f64;
+                *out = sum / count as f64;
             }
         });
     out

@@ -13,9 +13,11 @@ use renderer::output::write_atomically;
 use renderer::scene::ShapeSpec;
 
 use super::cube::spec::Coord;
+use super::executor::{create_dirs, cube_for};
 use super::images::ImageJob;
-use super::run::{RunProgress, create_dirs, cube_for, plan_of};
+use super::options::RunProgress;
 use super::spec::StudySpec;
+use super::spec::plan_of;
 use super::view::View;
 use crate::error::{AnalysisError, Result};
 
