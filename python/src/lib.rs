@@ -4,7 +4,7 @@
 //! `analyze` and `study` do: scenes are read and validated by [`SceneSpec`], rendered by
 //! [`render_in_memory`] (the code `render-scene` writes its files with), estimated through the
 //! method registry and recorded as [`MethodResult`]s, studies run by [`run_study`] and merged by
-//! [`merge`]. The pure-Python part (`python/shapecube/`) chooses the input form, checks dtypes
+//! [`merge()`]. The pure-Python part (`python/shapecube/`) chooses the input form, checks dtypes
 //! and raises the package's exception classes, which this module looks up by name.
 
 use std::path::{Path, PathBuf};

@@ -7,7 +7,7 @@
 //! The value types a run passes along ([`options`], [`outcome`], [`results`],
 //! [`sweep_results`]) sit below the stages; the [`executor`] renders and analyses a list of
 //! images; [`run`] and [`sweep`] drive it (a sweep runs one study per value of a swept
-//! setting); [`shard`] writes a machine's share, and [`merge`] joins the shards. Nothing here
+//! setting); [`shard`] writes a machine's share, and [`mod@merge`] joins the shards. Nothing here
 //! is needed to analyse a single image.
 
 pub mod cube;
