@@ -57,7 +57,11 @@ fn render_split(
 /// the bounces' noise is left.
 fn indirect(bounce_sampling: BounceSampling, seed: u64) -> Vec<f64> {
     let direct = render_with(BounceSampling::Brdf, 1, seed);
-    let full = render_with(bounce_sampling, 3, seed);
+    less_direct(&render_with(bounce_sampling, 3, seed), &direct)
+}
+
+/// Each pixel of `full` less the same pixel of `direct`.
+fn less_direct(full: &RadianceImage, direct: &RadianceImage) -> Vec<f64> {
     full.radiance
         .iter()
         .zip(&direct.radiance)
@@ -168,11 +172,7 @@ fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image()
 fn split_indirect(seed: u64, fraction: f64, filter_px: u32) -> Vec<f64> {
     let direct = render_split(BounceSampling::Horizon, 1, seed, 1.0, 0, 72);
     let full = render_split(BounceSampling::Horizon, 3, seed, fraction, filter_px, 72);
-    full.radiance
-        .iter()
-        .zip(&direct.radiance)
-        .map(|(&f, &d)| f as f64 - d as f64)
-        .collect()
+    less_direct(&full, &direct)
 }
 
 #[test]
