@@ -90,87 +90,74 @@ pub fn lambert_sphere(
     lighting: &Lighting,
     supersample: usize,
 ) -> Image {
-    lambert_sphere_seen(
-        width,
-        height,
-        cu,
-        cv,
+    LambertSphere::new(
+        (cu, cv),
         radius,
         Projection::Orthographic,
         lighting,
         supersample,
     )
+    .image(width, height)
 }
 
-/// Like [`lambert_sphere`], under the given projection (`radius` is the limb's radius in pixels).
-#[allow(clippy::too_many_arguments)]
-pub fn lambert_sphere_seen(
-    width: usize,
-    height: usize,
+/// A Lambertian sphere as an image sees it: its centre `(cu, cv)` and limb radius in pixels, the
+/// projection, the Sun in the camera frame, and the sub-samples per pixel side in the limb's
+/// band. [`LambertSphere::image`] draws it as [`lambert_sphere`] does, under any projection.
+#[derive(Clone, Copy, Debug)]
+pub struct LambertSphere {
     cu: f64,
     cv: f64,
     radius: f64,
     projection: Projection,
-    lighting: &Lighting,
+    sun: [f64; 3],
     supersample: usize,
-) -> Image {
-    let mut img = Image::zeros(width, height);
-    render_into(&mut img, cu, cv, radius, projection, lighting, supersample);
-    img
 }
 
-/// Like [`lambert_sphere_seen`], drawing into an existing image (overwriting only the pixels
-/// of the disc's box).
-pub fn render_into(
-    img: &mut Image,
-    cu: f64,
-    cv: f64,
-    radius: f64,
-    projection: Projection,
-    lighting: &Lighting,
-    supersample: usize,
-) {
-    let rect = disc_box(img.width, img.height, cu, cv, radius);
-    let sphere = Sphere {
-        cu,
-        cv,
-        radius,
-        projection,
-        sun: lighting.sun_camera(),
-        supersample: supersample.max(1),
-    };
-    let width = img.width;
-    sphere.render(&mut img.data, width, (0, 0), rect);
-}
+impl LambertSphere {
+    /// The sphere of limb radius `radius` px centred at `(cu, cv)`, lit as `lighting` says,
+    /// limb pixels averaged over `supersample²` sub-samples.
+    pub fn new(
+        (cu, cv): (f64, f64),
+        radius: f64,
+        projection: Projection,
+        lighting: &Lighting,
+        supersample: usize,
+    ) -> LambertSphere {
+        LambertSphere {
+            cu,
+            cv,
+            radius,
+            projection,
+            sun: lighting.sun_camera(),
+            supersample: supersample.max(1),
+        }
+    }
 
-/// The part of [`lambert_sphere_seen`]'s `width × height` image that the sphere can light: the
-/// pixels of the disc's box (the same values), and the box's top-left pixel. Every pixel
-/// outside the box is 0.
-#[allow(clippy::too_many_arguments)]
-pub fn lambert_sphere_box(
-    width: usize,
-    height: usize,
-    cu: f64,
-    cv: f64,
-    radius: f64,
-    projection: Projection,
-    lighting: &Lighting,
-    supersample: usize,
-) -> (Image, (usize, usize)) {
-    let rect = disc_box(width, height, cu, cv, radius);
-    let (i0, i1, j0, j1) = rect;
-    let mut img = Image::zeros(i1.saturating_sub(i0), j1.saturating_sub(j0));
-    let sphere = Sphere {
-        cu,
-        cv,
-        radius,
-        projection,
-        sun: lighting.sun_camera(),
-        supersample: supersample.max(1),
-    };
-    let stride = img.width;
-    sphere.render(&mut img.data, stride, (i0, j0), rect);
-    (img, (i0, j0))
+    /// The sphere's `width × height` image.
+    pub fn image(&self, width: usize, height: usize) -> Image {
+        let mut img = Image::zeros(width, height);
+        self.render_into(&mut img);
+        img
+    }
+
+    /// Draws the sphere into an existing image, overwriting only the pixels of the disc's box.
+    pub fn render_into(&self, img: &mut Image) {
+        let rect = disc_box(img.width, img.height, self.cu, self.cv, self.radius);
+        let width = img.width;
+        self.render(&mut img.data, width, (0, 0), rect);
+    }
+
+    /// The part of [`LambertSphere::image`]`(width, height)` that the sphere can light: the
+    /// pixels of the disc's box (the same values), and the box's top-left pixel. Every pixel
+    /// outside the box is 0.
+    pub fn lit_box(&self, width: usize, height: usize) -> (Image, (usize, usize)) {
+        let rect = disc_box(width, height, self.cu, self.cv, self.radius);
+        let (i0, i1, j0, j1) = rect;
+        let mut img = Image::zeros(i1.saturating_sub(i0), j1.saturating_sub(j0));
+        let stride = img.width;
+        self.render(&mut img.data, stride, (i0, j0), rect);
+        (img, (i0, j0))
+    }
 }
 
 /// Columns `i0..i1` and rows `j0..j1` of a `width × height` image holding the disc of `radius`
@@ -189,17 +176,7 @@ fn disc_box(
     (i0, i1, j0, j1)
 }
 
-/// A sphere to render: centre and limb radius in pixels, projection, Sun in the camera frame.
-struct Sphere {
-    cu: f64,
-    cv: f64,
-    radius: f64,
-    projection: Projection,
-    sun: [f64; 3],
-    supersample: usize,
-}
-
-impl Sphere {
+impl LambertSphere {
     /// Renders the pixels `(i, j)` of `rect = (i0, i1, j0, j1)` into `out[(j − oy)·stride + i − ox]`.
     fn render(
         &self,
@@ -223,7 +200,7 @@ impl Sphere {
         }
     }
 
-    /// [`Sphere::render`] with the reflectance `lambert(x, y, x² + y²)` at an offset from the
+    /// [`LambertSphere::render`] with the reflectance `lambert(x, y, x² + y²)` at an offset from the
     /// centre.
     #[inline(always)]
     fn render_with(
@@ -353,8 +330,9 @@ mod tests {
             (40.3, 37.9, 20.0, Projection::Perspective { f_px: 300.0 }),
             (5.2, 70.6, 12.5, Projection::Perspective { f_px: 900.0 }),
         ] {
-            let full = lambert_sphere_seen(80, 76, cu, cv, r, p, &l, 4);
-            let (part, (x0, y0)) = lambert_sphere_box(80, 76, cu, cv, r, p, &l, 4);
+            let sphere = LambertSphere::new((cu, cv), r, p, &l, 4);
+            let full = sphere.image(80, 76);
+            let (part, (x0, y0)) = sphere.lit_box(80, 76);
             for j in 0..full.height {
                 for i in 0..full.width {
                     let inside =
@@ -380,7 +358,7 @@ mod tests {
             (5.2, 70.6, 12.5, Projection::Perspective { f_px: 900.0 }),
             (30.0, 30.0, 1.2, Projection::Orthographic),
         ] {
-            let img = lambert_sphere_seen(80, 76, cu, cv, r, p, &l, 4);
+            let img = LambertSphere::new((cu, cv), r, p, &l, 4).image(80, 76);
             let sun = l.sun_camera();
             let (inner, outer) = (r - 1.5, r + 1.5);
             let surely_inner = if inner > 0.0 {
@@ -422,26 +400,22 @@ mod tests {
     fn perspective_tends_to_orthographic_far_away() {
         let l = Lighting::new(50.0, 200.0);
         let ortho = lambert_sphere(64, 64, 32.0, 32.0, 20.0, &l, 4);
-        let far = lambert_sphere_seen(
-            64,
-            64,
-            32.0,
-            32.0,
+        let far = LambertSphere::new(
+            (32.0, 32.0),
             20.0,
             Projection::Perspective { f_px: 1e7 },
             &l,
             4,
-        );
-        let near = lambert_sphere_seen(
-            64,
-            64,
-            32.0,
-            32.0,
+        )
+        .image(64, 64);
+        let near = LambertSphere::new(
+            (32.0, 32.0),
             20.0,
             Projection::Perspective { f_px: 200.0 },
             &l,
             4,
-        );
+        )
+        .image(64, 64);
         let diff = |a: &Image, b: &Image| {
             a.data
                 .iter()
@@ -455,7 +429,7 @@ mod tests {
         // area to within the edge pixels.
         let full = Lighting::new(0.0, 0.0);
         let area = |p: Projection| {
-            let img = lambert_sphere_seen(64, 64, 32.0, 32.0, 20.0, p, &full, 4);
+            let img = LambertSphere::new((32.0, 32.0), 20.0, p, &full, 4).image(64, 64);
             img.data.iter().filter(|&&x| x > 0.0).count() as f64
         };
         let (a, b) = (

@@ -2,41 +2,19 @@
 //! and EXR), on the paper spec's quick plan with its real shape models; bad arguments are
 //! clear errors.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
 use analysis::study::{RunOptions, StudySpec, View, run_study};
 use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{SceneSpec, ShapeSpec};
 use renderer::world::World;
 
+mod common;
+
 const ONLY: &str = "1-9-9,5-5-5";
-
-fn paper_spec(dir: &Path) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let text = std::fs::read_to_string(root.join("scenes/studies/paper.toml")).unwrap();
-    let shapes = root.join("scenes/shapes").canonicalize().unwrap();
-    let text = text.replacen(
-        "shapes = \"../shapes\"",
-        &format!("shapes = {:?}", shapes.display().to_string()),
-        1,
-    );
-    let path = dir.join("paper.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
-fn study(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_study"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 #[test]
 fn written_scenes_render_the_study_images_byte_for_byte() {
     let tmp = tempfile::tempdir().unwrap();
-    let spec_path = paper_spec(tmp.path());
+    let spec_path = common::paper_spec(tmp.path());
     let spec = StudySpec::load(&spec_path).unwrap();
     let out = tmp.path().join("study");
     let views = vec![View::X, View::Z];
@@ -52,7 +30,7 @@ fn written_scenes_render_the_study_images_byte_for_byte() {
     assert_eq!(outcome.images, 4);
 
     let scenes = tmp.path().join("scenes");
-    let o = study(&[
+    let o = common::study(&[
         "scene",
         spec_path.to_str().unwrap(),
         "--quick",
@@ -95,7 +73,7 @@ fn written_scenes_render_the_study_images_byte_for_byte() {
     }
     // The full plan's scene is another file: the quick one's resolution and samples differ.
     let full = tmp.path().join("full");
-    let o = study(&[
+    let o = common::study(&[
         "scene",
         spec_path.to_str().unwrap(),
         "--only",
@@ -116,7 +94,7 @@ fn written_scenes_render_the_study_images_byte_for_byte() {
 #[test]
 fn bad_scene_arguments_are_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
-    let spec_path = paper_spec(tmp.path());
+    let spec_path = common::paper_spec(tmp.path());
     let spec = spec_path.to_str().unwrap();
     let out = tmp.path().join("o");
     let out = out.to_str().unwrap();
@@ -140,7 +118,7 @@ fn bad_scene_arguments_are_clear_errors() {
             "no/such/spec.toml",
         ),
     ] {
-        let o = study(&args);
+        let o = common::study(&args);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{args:?} succeeded");
         assert!(stderr.contains(expected), "{args:?}: {stderr}");

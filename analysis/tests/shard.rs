@@ -2,28 +2,19 @@
 //! shards merged equal one run byte for byte on every table (a study run and a sweep), and a
 //! shard killed and rerun redoes only its unfinished images.
 
-use std::collections::BTreeMap;
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant, SystemTime};
+use std::process::Command;
 
 use analysis::study::{RunOptions, Shard, StudySpec, merge, run_study, run_sweep};
 
-const ONLY: &str = "1-5-5,9-5-5";
+mod common;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+const ONLY: &str = "1-5-5,9-5-5";
 
 /// `scenes/<rel>` with absolute shapes and only the cheap methods, written into `dir`.
 fn spec_file(dir: &Path, rel: &str) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("scenes").join(rel)).unwrap();
-    let shapes = root().join("scenes/shapes").canonicalize().unwrap();
-    let mut text = text.replacen(
-        "shapes = \"../shapes\"",
-        &format!("shapes = {:?}", shapes.display().to_string()),
-        1,
-    );
+    let mut text = common::spec_text(rel);
     let start = text.find("run = [").unwrap();
     let end = start + text[start..].find(']').unwrap() + 1;
     text.replace_range(start..end, "run = [\"cob\", \"iwc\", \"ef\", \"cob-pc\"]");
@@ -33,11 +24,11 @@ fn spec_file(dir: &Path, rel: &str) -> PathBuf {
 }
 
 fn only() -> Vec<[u8; 3]> {
-    analysis::study::cube::parse_coords(ONLY).unwrap()
+    common::coords(ONLY)
 }
 
 fn pngs(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = walk(dir)
+    let mut v: Vec<String> = common::walk(dir)
         .into_iter()
         .filter(|p| p.extension().is_some_and(|x| x == "png") && !p.starts_with(dir.join("plots")))
         .filter(|p| !p.starts_with(dir.join("cube")))
@@ -45,21 +36,6 @@ fn pngs(dir: &Path) -> Vec<String> {
         .collect();
     v.sort();
     v
-}
-
-fn walk(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    if let Ok(rd) = std::fs::read_dir(dir) {
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                out.extend(walk(&p));
-            } else {
-                out.push(p);
-            }
-        }
-    }
-    out
 }
 
 fn assert_same_tables(one: &Path, merged: &Path, tables: &[&str]) {
@@ -179,59 +155,32 @@ fn two_shards_of_a_sweep_merge_to_the_sweep_byte_for_byte() {
     );
 }
 
-/// Modification times of the complete renders (their sidecars) under `dir`.
-fn sidecar_times(dir: &Path) -> BTreeMap<PathBuf, SystemTime> {
-    walk(dir)
-        .into_iter()
-        .filter(|p| {
-            p.extension().is_some_and(|x| x == "json") && p.parent().unwrap().ends_with("renders")
-        })
-        .map(|p| {
-            let t = p.metadata().unwrap().modified().unwrap();
-            (p, t)
-        })
-        .collect()
-}
-
 #[test]
 fn a_killed_shard_rerun_redoes_only_its_unfinished_images() {
     let tmp = tempfile::tempdir().unwrap();
     let spec_path = spec_file(tmp.path(), "studies/paper.toml");
     let out = tmp.path().join("out");
-    let args = |cmd: &mut Command| {
-        cmd.args([
-            "run",
-            spec_path.to_str().unwrap(),
-            "--quick",
-            "--only",
-            ONLY,
-        ])
-        .args(["--shard", "1/2", "--out"])
-        .arg(&out);
-    };
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_study"));
-    args(&mut cmd);
-    let mut child = cmd
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let args: Vec<&OsStr> = [
+        "run",
+        spec_path.to_str().unwrap(),
+        "--quick",
+        "--only",
+        ONLY,
+        "--shard",
+        "1/2",
+        "--out",
+    ]
+    .into_iter()
+    .map(OsStr::new)
+    .chain([out.as_os_str()])
+    .collect();
     let renders = out.join("renders");
-    let t0 = Instant::now();
-    while sidecar_times(&renders).is_empty() && t0.elapsed() < Duration::from_secs(600) {
-        if child.try_wait().unwrap().is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    let before = sidecar_times(&renders);
-    assert!(!before.is_empty(), "the killed shard completed no render");
+    let before = common::kill_after_first_render(&args, &renders);
 
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_study"));
-    args(&mut cmd);
-    let o = cmd.output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_study"))
+        .args(&args)
+        .output()
+        .unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success(),
@@ -245,7 +194,7 @@ fn a_killed_shard_rerun_redoes_only_its_unfinished_images() {
         .and_then(|s| s.rsplit('(').next())
         .and_then(|s| s.trim().parse().ok())
         .unwrap_or_else(|| panic!("no render count in {stdout}"));
-    let after = sidecar_times(&renders);
+    let after = common::sidecar_times(&renders);
     assert_eq!(after.len(), 3, "the shard's own images only");
     assert_eq!(rendered, 3 - before.len(), "{stdout}");
     for (p, t) in &before {

@@ -3,60 +3,24 @@
 //! the argmin of the mean CEE, resuming after a kill without rendering anything twice, and a
 //! changed spec redoing exactly what it changes.
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant, SystemTime};
+use std::ffi::OsStr;
+use std::process::Command;
 
 use analysis::study::table::read_results;
 use analysis::study::{RunOptions, StudySpec, View, run_study};
 
+mod common;
+
 const ONLY: &str = "1-5-5,5-9-9,9-5-5,9-9-1";
 
-fn paper_spec(dir: &Path) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let text = std::fs::read_to_string(root.join("scenes/studies/paper.toml")).unwrap();
-    let shapes = root.join("scenes/shapes").canonicalize().unwrap();
-    let text = text.replacen(
-        "shapes = \"../shapes\"",
-        &format!("shapes = {:?}", shapes.display().to_string()),
-        1,
-    );
-    let path = dir.join("paper.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
 fn only() -> Vec<[u8; 3]> {
-    ONLY.split(',')
-        .map(|g| {
-            let v: Vec<u8> = g.split('-').map(|x| x.parse().unwrap()).collect();
-            [v[0], v[1], v[2]]
-        })
-        .collect()
-}
-
-/// Modification times of the complete renders (their sidecars) in `renders`.
-fn sidecar_times(renders: &Path) -> BTreeMap<String, SystemTime> {
-    std::fs::read_dir(renders)
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter(|e| e.path().extension().is_some_and(|x| x == "json"))
-                .map(|e| {
-                    (
-                        e.file_name().to_string_lossy().into_owned(),
-                        e.metadata().unwrap().modified().unwrap(),
-                    )
-                })
-                .collect()
-        })
-        .unwrap_or_default()
+    common::coords(ONLY)
 }
 
 #[test]
 fn quick_study_is_complete_consistent_and_resumes() {
     let tmp = tempfile::tempdir().unwrap();
-    let spec_path = paper_spec(tmp.path());
+    let spec_path = common::paper_spec(tmp.path());
     let out = tmp.path().join("out");
     let spec = StudySpec::load(&spec_path).unwrap();
     let opts = RunOptions {
@@ -68,32 +32,19 @@ fn quick_study_is_complete_consistent_and_resumes() {
     };
 
     // A run killed mid-way: start the binary, kill it once the first renders are complete.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_study"))
-        .args([
-            "run",
-            spec_path.to_str().unwrap(),
-            "--quick",
-            "--only",
-            ONLY,
-            "--out",
-        ])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let args: Vec<&OsStr> = [
+        "run",
+        spec_path.to_str().unwrap(),
+        "--quick",
+        "--only",
+        ONLY,
+    ]
+    .into_iter()
+    .map(OsStr::new)
+    .chain([OsStr::new("--out"), out.as_os_str()])
+    .collect();
     let renders = out.join("renders");
-    let t0 = Instant::now();
-    while sidecar_times(&renders).is_empty() && t0.elapsed() < Duration::from_secs(600) {
-        if child.try_wait().unwrap().is_some() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let _ = child.kill();
-    let _ = child.wait();
-    let before = sidecar_times(&renders);
-    assert!(!before.is_empty(), "the killed run completed no render");
+    let before = common::kill_after_first_render(&args, &renders);
     // No half-written file is left under its final name: every PNG there decodes whole.
     for e in std::fs::read_dir(&renders).unwrap() {
         let path = e.unwrap().path();
@@ -108,9 +59,14 @@ fn quick_study_is_complete_consistent_and_resumes() {
     assert_eq!(outcome.images, images);
     assert_eq!(outcome.rendered, images - before.len(), "renders redone");
     assert!(outcome.failures.is_empty(), "{:?}", outcome.failures);
-    let after = sidecar_times(&renders);
+    let after = common::sidecar_times(&renders);
     for (name, t) in &before {
-        assert_eq!(after.get(name), Some(t), "{name} was rendered twice");
+        assert_eq!(
+            after.get(name),
+            Some(t),
+            "{} was rendered twice",
+            name.display()
+        );
     }
 
     // Every model × view × method row, each a finite CEE or a refusal with its reason.
@@ -219,7 +175,7 @@ fn quick_study_is_complete_consistent_and_resumes() {
 #[test]
 fn bad_arguments_are_clear_errors() {
     let tmp = tempfile::tempdir().unwrap();
-    let spec_path = paper_spec(tmp.path());
+    let spec_path = common::paper_spec(tmp.path());
     let run = |args: &[&str]| {
         let o = Command::new(env!("CARGO_BIN_EXE_study"))
             .arg("run")

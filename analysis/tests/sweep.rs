@@ -8,26 +8,15 @@ use std::path::{Path, PathBuf};
 use analysis::study::sweep::{SweepSpec, point_dir};
 use analysis::study::{RunOptions, StudySpec, run_sweep};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+mod common;
 
-/// The sweep spec `name` with its shapes directory made absolute, written into `dir`.
-pub fn sweep_spec(dir: &Path, name: &str) -> PathBuf {
-    let text = std::fs::read_to_string(root().join(format!("scenes/sweeps/{name}.toml"))).unwrap();
-    let shapes = root().join("scenes/shapes").canonicalize().unwrap();
-    let text = text.replacen(
-        "shapes = \"../shapes\"",
-        &format!("shapes = {:?}", shapes.display().to_string()),
-        1,
-    );
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(&path, text).unwrap();
-    path
+/// The sweep spec `name`, runnable from `dir`.
+fn sweep_spec(dir: &Path, name: &str) -> PathBuf {
+    common::spec_copy(dir, &format!("sweeps/{name}.toml"))
 }
 
 fn shipped() -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(root().join("scenes/sweeps"))
+    let mut names: Vec<String> = std::fs::read_dir(common::root().join("scenes/sweeps"))
         .unwrap()
         .filter_map(|e| {
             let p = e.unwrap().path();
@@ -63,7 +52,7 @@ fn every_shipped_sweep_runs_in_its_quick_form() {
             "scenes/sweeps/{need}.toml missing"
         );
     }
-    let paper = StudySpec::load(&root().join("scenes/studies/paper.toml")).unwrap();
+    let paper = StudySpec::load(&common::root().join("scenes/studies/paper.toml")).unwrap();
     let tmp = tempfile::tempdir().unwrap();
     // One output directory for all, as `--out out/sweeps` for every spec: points with the same
     // plan (σ = 0 of the blur sweep, radius 0 of the defocus sweep, phase 0 of the phase sweep)

@@ -66,7 +66,7 @@
 //! On the paper study's 1024² images most of CLS's time is the fine stage: about ten
 //! full-resolution templates per image, each rendered and then scored at a few dozen
 //! placements. The templates are rendered over the sphere's box only (the body window around it
-//! is 0: [`lambert_sphere_box`]) and kept as runs of non-zero pixels ([`RunTemplate`]), so a
+//! is 0: [`LambertSphere::lit_box`]) and kept as runs of non-zero pixels ([`RunTemplate`]), so a
 //! score costs the sphere's pixels (grey) or one summed-area difference per run (binary), the
 //! window's own sums coming from a summed-area table of a crop around the body; the compared
 //! image is read from the frame where the crop does not reach, never built in full. Over the
@@ -100,7 +100,7 @@ use crate::ncc::{
     refine_peak,
 };
 use crate::segment::{BBox, otsu_threshold};
-use crate::sphere::{Projection, lambert_sphere_box, lambert_sphere_seen};
+use crate::sphere::{LambertSphere, Projection};
 
 /// Grey-level or binarised correlation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -223,16 +223,8 @@ impl Cls {
             return t.clone();
         }
         let half = key.size as f64 / 2.0;
-        let mut t = lambert_sphere_seen(
-            key.size,
-            key.size,
-            half,
-            half,
-            radius,
-            projection,
-            lighting,
-            SUPERSAMPLE,
-        );
+        let mut t = LambertSphere::new((half, half), radius, projection, lighting, SUPERSAMPLE)
+            .image(key.size, key.size);
         if let Some(level) = level {
             binarise_template(&mut t, level);
         }
@@ -595,16 +587,10 @@ impl Fine<'_> {
         let half = ((radius + 3.0).ceil() as isize).max(self.body_half);
         let size = 2 * half as usize + 1;
         // The sphere's box of the template: every pixel beyond it is 0.
-        let (mut t, offset) = lambert_sphere_box(
-            size,
-            size,
-            half as f64 + fu,
-            half as f64 + fv,
-            radius,
-            self.projection,
-            self.lighting,
-            SUPERSAMPLE,
-        );
+        let centre = (half as f64 + fu, half as f64 + fv);
+        let (mut t, offset) =
+            LambertSphere::new(centre, radius, self.projection, self.lighting, SUPERSAMPLE)
+                .lit_box(size, size);
         if let Some(level) = self.binary {
             binarise_template(&mut t, level);
         }

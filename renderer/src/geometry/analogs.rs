@@ -45,11 +45,14 @@ pub struct Analog {
     pub source: &'static str,
 }
 
+/// A lobe centred at the origin.
 const fn ell(a: f64, b: f64, c: f64) -> Lobe {
-    Lobe {
-        axes: [a, b, c],
-        centre: [0.0, 0.0, 0.0],
-    }
+    lobe([a, b, c], [0.0, 0.0, 0.0])
+}
+
+/// A lobe of semi-axes `axes` centred at `centre`.
+const fn lobe(axes: [f64; 3], centre: [f64; 3]) -> Lobe {
+    Lobe { axes, centre }
 }
 
 /// The 15 analogs (plus the Hebe stand-in's own analog).
@@ -142,14 +145,8 @@ pub const ANALOGS: &[Analog] = &[
         key: "toutatis",
         name: "Toutatis",
         lobes: &[
-            Lobe {
-                axes: [2.9, 2.3, 1.95],
-                centre: [0.0, 0.0, 0.0],
-            },
-            Lobe {
-                axes: [1.95, 1.75, 1.6],
-                centre: [2.325, 0.0, 0.1],
-            },
+            lobe([2.9, 2.3, 1.95], [0.0, 0.0, 0.0]),
+            lobe([1.95, 1.75, 1.6], [2.325, 0.0, 0.1]),
         ],
         rubble_pile: false,
         source: "overall 4.75 × 1.95 km, bilobed (Huang et al. 2013, Sci. Rep. 3, 3411, Chang'e-2); \
@@ -159,14 +156,8 @@ pub const ANALOGS: &[Analog] = &[
         key: "mithra",
         name: "Mithra",
         lobes: &[
-            Lobe {
-                axes: [1.3, 1.65, 1.44],
-                centre: [0.0, 0.0, 0.0],
-            },
-            Lobe {
-                axes: [1.2, 1.5, 1.35],
-                centre: [1.1, 0.05, 0.0],
-            },
+            lobe([1.3, 1.65, 1.44], [0.0, 0.0, 0.0]),
+            lobe([1.2, 1.5, 1.35], [1.1, 0.05, 0.0]),
         ],
         rubble_pile: false,
         source: "overall 2.35 × 1.65 × 1.44 km, contact binary (Brozović et al. 2010, Icarus \
@@ -176,14 +167,8 @@ pub const ANALOGS: &[Analog] = &[
         key: "itokawa",
         name: "Itokawa",
         lobes: &[
-            Lobe {
-                axes: [0.35, 0.294, 0.209],
-                centre: [0.0, 0.0, 0.0],
-            },
-            Lobe {
-                axes: [0.22, 0.2, 0.17],
-                centre: [0.25, 0.0, 0.01],
-            },
+            lobe([0.35, 0.294, 0.209], [0.0, 0.0, 0.0]),
+            lobe([0.22, 0.2, 0.17], [0.25, 0.0, 0.01]),
         ],
         rubble_pile: true,
         source: "overall 0.535 × 0.294 × 0.209 km, body and head (Fujiwara et al. 2006, \
@@ -193,14 +178,8 @@ pub const ANALOGS: &[Analog] = &[
         key: "67p",
         name: "67P",
         lobes: &[
-            Lobe {
-                axes: [4.1, 3.3, 1.8],
-                centre: [0.0, 0.0, 0.0],
-            },
-            Lobe {
-                axes: [2.6, 2.3, 1.8],
-                centre: [1.2, 0.0, 1.5],
-            },
+            lobe([4.1, 3.3, 1.8], [0.0, 0.0, 0.0]),
+            lobe([2.6, 2.3, 1.8], [1.2, 0.0, 1.5]),
         ],
         rubble_pile: false,
         source: "large lobe 4.1 × 3.3 × 1.8 km, small lobe 2.6 × 2.3 × 1.8 km (Sierks et al. \
