@@ -5,6 +5,7 @@
 //! Positions follow `docs/conventions.md` §1 (pixel centres at `i + 0.5`); results follow §6.
 
 pub mod compare;
+pub mod csv;
 pub mod ellipse;
 pub mod error;
 pub mod fft;

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::csv::{CsvTable, num, opt_text, text};
 use crate::error::{AnalysisError, Refusal};
 use crate::methods::{Context, Estimate};
 
@@ -82,35 +83,21 @@ impl MethodResult {
         r
     }
 
-    /// The CSV header matching [`MethodResult::csv_row`].
-    pub const CSV_HEADER: &'static str =
-        "image,method,u,v,radius_px,range,cee_px,error_code,error,background,seconds";
-
-    /// One CSV row (empty cells for nulls, text fields quoted when needed).
-    pub fn csv_row(&self) -> String {
-        let num = |x: Option<f64>| x.map_or(String::new(), |x| format!("{x}"));
-        [
-            csv_text(&self.image),
-            csv_text(&self.method),
-            num(self.u),
-            num(self.v),
-            num(self.radius_px),
-            num(self.range),
-            num(self.cee_px),
-            csv_text(self.error_code.as_deref().unwrap_or("")),
-            csv_text(self.error.as_deref().unwrap_or("")),
-            num(self.background),
-            format!("{:.6}", self.seconds),
-        ]
-        .join(",")
-    }
-}
-
-fn csv_text(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_owned()
+    /// The CSV form of results: `image,method,u,v,radius_px,range,cee_px,error_code,error,
+    /// background,seconds` (empty cells for nulls, text quoted when needed).
+    pub fn csv_table() -> CsvTable<'static, MethodResult> {
+        CsvTable::new()
+            .column("image", |r: &MethodResult| text(&r.image))
+            .column("method", |r| text(&r.method))
+            .column("u", |r| num(r.u))
+            .column("v", |r| num(r.v))
+            .column("radius_px", |r| num(r.radius_px))
+            .column("range", |r| num(r.range))
+            .column("cee_px", |r| num(r.cee_px))
+            .column("error_code", |r| opt_text(r.error_code.as_deref()))
+            .column("error", |r| opt_text(r.error.as_deref()))
+            .column("background", |r| num(r.background))
+            .column("seconds", |r| format!("{:.6}", r.seconds))
     }
 }
 
@@ -129,10 +116,11 @@ mod tests {
         });
         let r = MethodResult::new("a.png", "cob", &ok, &ctx, Some([0.0, 0.0]), 0.5);
         assert_eq!(r.cee_px, Some(5.0));
-        assert_eq!(r.csv_row(), "a.png,cob,3,4,,,5,,,2.5,0.500000");
+        let table = MethodResult::csv_table();
+        assert_eq!(table.line(&r), "a.png,cob,3,4,,,5,,,2.5,0.500000");
         assert_eq!(
-            MethodResult::CSV_HEADER.split(',').count(),
-            r.csv_row().split(',').count()
+            table.header(),
+            "image,method,u,v,radius_px,range,cee_px,error_code,error,background,seconds"
         );
         let err = Err(Refusal::Blank);
         let r = MethodResult::new("b,c.png", "ef", &err, &ctx, Some([0.0, 0.0]), 0.0);
@@ -143,7 +131,8 @@ mod tests {
             Some(Refusal::Blank.to_string().as_str())
         );
         assert!(
-            r.csv_row()
+            table
+                .line(&r)
                 .starts_with("\"b,c.png\",ef,,,,,,blank,blank image")
         );
         let json = serde_json::to_value(&r).unwrap();

@@ -970,12 +970,7 @@ mod tests {
                 ..SunSpec::phase_azimuth(55.0, 40.0)
             })
             .with_shape(ShapeSpec::Analog("itokawa".into()))
-            .with_brdf(BrdfSpec::Principled {
-                base_color: 0.3,
-                roughness: 0.4,
-                metallic: 0.0,
-                specular: 0.5,
-            })
+            .with_brdf(BrdfSpec::principled_dielectric(0.3, 0.4))
             // 6 samples per pixel: packets straddle pixels and batches end in partial packets.
             .with_sampling(6, 4);
         spec.body.smooth_normals = true;

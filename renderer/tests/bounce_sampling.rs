@@ -34,12 +34,7 @@ fn render_split(
         })
         .with_sun(SunSpec::phase_azimuth(30.0, 20.0))
         .with_shape(ShapeSpec::Analog("itokawa".into()))
-        .with_brdf(BrdfSpec::Principled {
-            base_color: 0.8,
-            roughness: 0.5,
-            metallic: 0.0,
-            specular: 0.5,
-        })
+        .with_brdf(BrdfSpec::principled_dielectric(0.8, 0.5))
         .with_sampling(512, max_bounces);
     spec.render.bounce_sampling = bounce_sampling;
     spec.render.indirect_fraction = fraction;

@@ -42,12 +42,7 @@ fn scene(seed: u64, sampling: Sampling) -> SceneSpec {
             ..SunSpec::phase_azimuth(50.0, 70.0)
         })
         .with_shape(ShapeSpec::Analog("itokawa".into()))
-        .with_brdf(BrdfSpec::Principled {
-            base_color: 0.3,
-            roughness: 0.4,
-            metallic: 0.0,
-            specular: 0.5,
-        })
+        .with_brdf(BrdfSpec::principled_dielectric(0.3, 0.4))
         .with_sampling(
             match sampling {
                 Sampling::Plain => 8,

@@ -109,9 +109,10 @@ fn run() -> Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&results)?);
     } else if args.csv {
-        println!("{}", MethodResult::CSV_HEADER);
+        let table = MethodResult::csv_table();
+        println!("{}", table.header());
         for r in &results {
-            println!("{}", r.csv_row());
+            println!("{}", table.line(r));
         }
     } else {
         print_table(&results);

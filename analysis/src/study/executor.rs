@@ -15,6 +15,7 @@ use super::cube::{BuildOptions, CubeReport, Progress, build_cube};
 use super::estimates::{MethodSet, analyse};
 use super::images::ImageJob;
 use super::options::{RunProgress, Shard};
+use super::outcome::Timings;
 use super::spec::{RenderPlan, StudySpec};
 use super::table::Row;
 use crate::error::Result;
@@ -55,6 +56,20 @@ pub(crate) struct Executed {
     pub render_seconds: f64,
     /// Seconds running methods.
     pub methods_seconds: f64,
+}
+
+impl Executed {
+    /// The stages' seconds so far: the cube's (`cube_seconds`), then this execution's renders
+    /// and methods; the report's and the total are filled in when the run finishes.
+    pub fn timings(&self, cube_seconds: f64) -> Timings {
+        Timings {
+            cube: cube_seconds,
+            render: self.render_seconds,
+            methods: self.methods_seconds,
+            report: 0.0,
+            total: 0.0,
+        }
+    }
 }
 
 /// An image to produce and its store.

@@ -2,12 +2,12 @@
 //! `error_cubes.csv` (long form: one line per method × view × model) and `final_cube.csv`
 //! (one line per model: the best paper method, the best of all methods, every mean).
 
-use std::fmt::Write as _;
 use std::path::Path;
 
-use super::cubes::{ErrorCube, FinalCell};
-use super::sweep_results::{SweepResults, layer_name};
-use super::table::{CSV_HEADER, csv_field, num, result_value, write_json, write_text};
+use super::cubes::{CubeCell, ErrorCube, FinalCell};
+use super::sweep_results::{ShiftRow, SummaryRow, SweepResults, SweepRow, Usability, layer_name};
+use super::table::{Row, result_value, write_json, write_text};
+use crate::csv::{CsvTable, num, opt_text, plain, text};
 use crate::error::Result;
 
 /// Writes `error_cubes.csv` and `final_cube.csv` into `dir`.
@@ -18,152 +18,110 @@ pub fn write_cube_tables(
     final_all: &[FinalCell],
     methods: &[String],
 ) -> Result<()> {
-    let mut csv = String::from("method,view,layer,row,column,model,name,cee_px,cee_rel,refusal\n");
-    for cube in cubes {
-        for c in &cube.cells {
-            let _ = writeln!(
-                csv,
-                "{},{},{},{},{},{},{},{},{},{}",
-                cube.method,
-                cube.view_name(),
-                c.coords[0],
-                c.coords[1],
-                c.coords[2],
-                c.model,
-                csv_field(&c.name),
-                num(c.cee_px),
-                num(c.cee_rel),
-                c.refusal.as_deref().unwrap_or("")
-            );
-        }
-    }
-    write_text(&dir.join("error_cubes.csv"), &csv)?;
+    let cells: Vec<(&ErrorCube, &CubeCell)> = cubes
+        .iter()
+        .flat_map(|cube| cube.cells.iter().map(move |c| (cube, c)))
+        .collect();
+    let error_cubes = CsvTable::new()
+        .column("method", |(cube, _): &(&ErrorCube, &CubeCell)| {
+            plain(&cube.method)
+        })
+        .column("view", |(cube, _)| plain(cube.view_name()))
+        .column("layer", |(_, c)| plain(c.coords[0]))
+        .column("row", |(_, c)| plain(c.coords[1]))
+        .column("column", |(_, c)| plain(c.coords[2]))
+        .column("model", |(_, c)| plain(&c.model))
+        .column("name", |(_, c)| text(&c.name))
+        .column("cee_px", |(_, c)| num(c.cee_px))
+        .column("cee_rel", |(_, c)| num(c.cee_rel))
+        .column("refusal", |(_, c)| {
+            plain(c.refusal.as_deref().unwrap_or(""))
+        });
+    write_text(&dir.join("error_cubes.csv"), &error_cubes.render(&cells))?;
 
-    let mut csv = String::from(
-        "layer,row,column,model,name,best_paper,best_paper_cee_px,second_paper,margin_paper_px,\
-         best_all,best_all_cee_px,second_all,margin_all_px",
-    );
+    let pairs: Vec<(&FinalCell, &FinalCell)> = final_paper.iter().zip(final_all).collect();
+    let best = |s: &Option<String>| plain(s.as_deref().unwrap_or(""));
+    let mut final_cube = CsvTable::new()
+        .column("layer", |(p, _): &(&FinalCell, &FinalCell)| {
+            plain(p.coords[0])
+        })
+        .column("row", |(p, _)| plain(p.coords[1]))
+        .column("column", |(p, _)| plain(p.coords[2]))
+        .column("model", |(p, _)| plain(&p.model))
+        .column("name", |(p, _)| text(&p.name))
+        .column("best_paper", move |(p, _)| best(&p.best))
+        .column("best_paper_cee_px", |(p, _)| num(p.best_cee_px))
+        .column("second_paper", move |(p, _)| best(&p.second))
+        .column("margin_paper_px", |(p, _)| num(p.margin_px))
+        .column("best_all", move |(_, a)| best(&a.best))
+        .column("best_all_cee_px", |(_, a)| num(a.best_cee_px))
+        .column("second_all", move |(_, a)| best(&a.second))
+        .column("margin_all_px", |(_, a)| num(a.margin_px));
     for m in methods {
-        let _ = write!(csv, ",mean_{m}_px");
+        final_cube = final_cube.column(format!("mean_{m}_px"), move |(_, a)| {
+            num(a.means.get(m).copied().flatten())
+        });
     }
-    csv.push('\n');
-    for (p, a) in final_paper.iter().zip(final_all) {
-        let _ = write!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            p.coords[0],
-            p.coords[1],
-            p.coords[2],
-            p.model,
-            csv_field(&p.name),
-            p.best.as_deref().unwrap_or(""),
-            num(p.best_cee_px),
-            p.second.as_deref().unwrap_or(""),
-            num(p.margin_px),
-            a.best.as_deref().unwrap_or(""),
-            num(a.best_cee_px),
-            a.second.as_deref().unwrap_or(""),
-            num(a.margin_px),
-        );
-        for m in methods {
-            let _ = write!(csv, ",{}", num(a.means.get(m).copied().flatten()));
-        }
-        csv.push('\n');
-    }
-    write_text(&dir.join("final_cube.csv"), &csv)
+    write_text(&dir.join("final_cube.csv"), &final_cube.render(&pairs))
 }
 
 /// Writes `results.csv/json`, `timings.csv`, `sweep_summary.csv`, `sweep_shift.csv` and
 /// `usable.csv` into `out`.
 pub(crate) fn write_sweep_tables(out: &Path, res: &SweepResults) -> Result<()> {
-    let mut csv = format!("parameter,value,value_label,azimuth_deg,{CSV_HEADER}\n");
-    let mut timings = String::from("parameter,value_label,azimuth_deg,model,view,method,seconds\n");
-    for r in res.rows {
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{}",
-            r.parameter,
-            r.value,
-            csv_field(&r.value_label),
-            r.azimuth_deg,
-            r.row.csv_line()
-        );
-        let _ = writeln!(
-            timings,
-            "{},{},{},{},{},{},{:.6}",
-            r.parameter,
-            csv_field(&r.value_label),
-            r.azimuth_deg,
-            r.row.model,
-            r.row.view,
-            r.row.method,
-            r.row.seconds
-        );
-    }
-    write_text(&out.join("results.csv"), &csv)?;
-    write_text(&out.join("timings.csv"), &timings)?;
+    let point = || {
+        CsvTable::new()
+            .column("parameter", |r: &SweepRow| plain(&r.parameter))
+            .column("value", |r| plain(r.value))
+            .column("value_label", |r| text(&r.value_label))
+            .column("azimuth_deg", |r| plain(r.azimuth_deg))
+    };
+    let results = point().columns_of(Row::csv_table(), |r: &SweepRow| &r.row);
+    write_text(&out.join("results.csv"), &results.render(res.rows))?;
+    let timings = CsvTable::new()
+        .column("parameter", |r: &SweepRow| plain(&r.parameter))
+        .column("value_label", |r| text(&r.value_label))
+        .column("azimuth_deg", |r| plain(r.azimuth_deg))
+        .columns_of(Row::timings_table(), |r: &SweepRow| &r.row);
+    write_text(&out.join("timings.csv"), &timings.render(res.rows))?;
     let values: Vec<serde_json::Value> = res.rows.iter().map(result_value).collect();
     write_json(&out.join("results.json"), &values)?;
 
-    let mut csv = String::from(
-        "parameter,value,value_label,method,layer,images,estimates,median_cee_px,median_cee_rel,\
-         p10_cee_rel,p90_cee_rel,max_cee_rel,usable\n",
-    );
-    for s in res.summary {
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            res.sweep.parameter.key(),
-            s.value,
-            csv_field(&s.value_label),
-            s.method,
-            layer_name(s.layer),
-            s.images,
-            s.estimates,
-            num(s.median_px),
-            num(s.median_rel),
-            num(s.p10_rel),
-            num(s.p90_rel),
-            num(s.max_rel),
-            s.usable
-        );
-    }
-    write_text(&out.join("sweep_summary.csv"), &csv)?;
-    let mut csv = String::from(
-        "parameter,value,value_label,method,images,refusals_changed,median_cee_change_px,\
-         max_cee_change_px,median_move_px,max_move_px\n",
-    );
-    for s in res.shifts {
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{}",
-            res.sweep.parameter.key(),
-            s.value,
-            csv_field(&s.value_label),
-            s.method,
-            s.images,
-            s.refusals_changed,
-            num(s.median_cee_change_px),
-            num(s.max_cee_change_px),
-            num(s.median_move_px),
-            num(s.max_move_px)
-        );
-    }
-    write_text(&out.join("sweep_shift.csv"), &csv)?;
-    let mut csv =
-        String::from("parameter,method,layer,usable_rel,last_usable,first_unusable,usable_at\n");
-    for u in res.usable {
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{}",
-            res.sweep.parameter.key(),
-            u.method,
-            layer_name(u.layer),
-            res.sweep.usable_rel,
-            csv_field(u.last_usable.as_deref().unwrap_or("")),
-            csv_field(u.first_unusable.as_deref().unwrap_or("")),
-            csv_field(&u.usable_at.join(" "))
-        );
-    }
-    write_text(&out.join("usable.csv"), &csv)
+    let parameter = res.sweep.parameter.key();
+    let summary = CsvTable::new()
+        .column("parameter", move |_: &SummaryRow| plain(parameter))
+        .column("value", |s| plain(s.value))
+        .column("value_label", |s| text(&s.value_label))
+        .column("method", |s| plain(&s.method))
+        .column("layer", |s| plain(layer_name(s.layer)))
+        .column("images", |s| plain(s.images))
+        .column("estimates", |s| plain(s.estimates))
+        .column("median_cee_px", |s| num(s.median_px))
+        .column("median_cee_rel", |s| num(s.median_rel))
+        .column("p10_cee_rel", |s| num(s.p10_rel))
+        .column("p90_cee_rel", |s| num(s.p90_rel))
+        .column("max_cee_rel", |s| num(s.max_rel))
+        .column("usable", |s| plain(s.usable));
+    write_text(&out.join("sweep_summary.csv"), &summary.render(res.summary))?;
+    let shift = CsvTable::new()
+        .column("parameter", move |_: &ShiftRow| plain(parameter))
+        .column("value", |s| plain(s.value))
+        .column("value_label", |s| text(&s.value_label))
+        .column("method", |s| plain(&s.method))
+        .column("images", |s| plain(s.images))
+        .column("refusals_changed", |s| plain(s.refusals_changed))
+        .column("median_cee_change_px", |s| num(s.median_cee_change_px))
+        .column("max_cee_change_px", |s| num(s.max_cee_change_px))
+        .column("median_move_px", |s| num(s.median_move_px))
+        .column("max_move_px", |s| num(s.max_move_px));
+    write_text(&out.join("sweep_shift.csv"), &shift.render(res.shifts))?;
+    let usable_rel = res.sweep.usable_rel;
+    let usable = CsvTable::new()
+        .column("parameter", move |_: &Usability| plain(parameter))
+        .column("method", |u| plain(&u.method))
+        .column("layer", |u| plain(layer_name(u.layer)))
+        .column("usable_rel", move |_| plain(usable_rel))
+        .column("last_usable", |u| opt_text(u.last_usable.as_deref()))
+        .column("first_unusable", |u| opt_text(u.first_unusable.as_deref()))
+        .column("usable_at", |u| text(&u.usable_at.join(" ")));
+    write_text(&out.join("usable.csv"), &usable.render(res.usable))
 }

@@ -84,13 +84,7 @@ pub fn run_study(
     let ex = execute(
         &tasks, &stores, opts.shard, &set, radius, spec_path, progress,
     );
-    let timings = Timings {
-        cube: cube_seconds,
-        render: ex.render_seconds,
-        methods: ex.methods_seconds,
-        report: 0.0,
-        total: 0.0,
-    };
+    let timings = ex.timings(cube_seconds);
     if let Some(shard) = opts.shard {
         let names = tasks_names(&tasks);
         return write_shard(

@@ -316,15 +316,7 @@ mod tests {
         assert_eq!(s.render.fov_deg, 10.0);
         assert_eq!(s.render.bits, 8);
         assert_eq!(s.render.phase_deg, 0.0);
-        assert_eq!(
-            s.render.brdf,
-            BrdfSpec::Principled {
-                base_color: 0.8,
-                roughness: 0.5,
-                metallic: 0.0,
-                specular: 0.5
-            }
-        );
+        assert_eq!(s.render.brdf, BrdfSpec::principled_dielectric(0.8, 0.5));
         assert_eq!(s.study.views, View::ALL.to_vec());
         for m in ["cob", "iwc", "cls-bin", "cls", "ef"] {
             assert!(s.methods.run.iter().any(|r| r == m), "{m} runs");

@@ -45,7 +45,7 @@ use super::estimates::MethodSet;
 use super::executor::{PlanStore, Task, collect_rows, create_dirs, cube_for, execute, tasks_names};
 use super::images::ImageJob;
 use super::options::{RunOptions, RunProgress};
-use super::outcome::{StudyOutcome, Timings};
+use super::outcome::StudyOutcome;
 use super::shard::write_shard;
 use super::spec::{RenderPlan, StudySpec, plan_of};
 pub use super::sweep_results::{
@@ -154,13 +154,7 @@ pub fn run_sweep(
     let ex = execute(
         &tasks, &stores, opts.shard, &set, radius, spec_path, progress,
     );
-    let timings = Timings {
-        cube: cube_seconds,
-        render: ex.render_seconds,
-        methods: ex.methods_seconds,
-        report: 0.0,
-        total: 0.0,
-    };
+    let timings = ex.timings(cube_seconds);
     if let Some(shard) = opts.shard {
         let names = tasks_names(&tasks);
         // The shard file records the models the sweep resolved, so the merge builds the same.

@@ -6,13 +6,13 @@
 //! results of a study split into shards must equal those of one run byte for byte): they go to
 //! `timings.csv` (model, view, method, seconds), and stay in the estimates cache.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::cube::RecordKind;
 use super::view::View;
+use crate::csv::{CsvTable, num, opt_text, plain, text};
 use crate::error::{AnalysisError, Result};
 
 /// One method's result on one image of the study.
@@ -63,52 +63,44 @@ pub struct Row {
     pub refusal_message: Option<String>,
 }
 
-/// The CSV header, in the order of [`Row::csv_line`].
-pub const CSV_HEADER: &str = "model,layer,row,column,name,kind,view,method,paper_form,u,v,com_u,com_v,\
-cee_px,cee_rel,radius_px,range,true_range,bounding_radius_px,refusal,refusal_message";
-
-/// A number for a CSV cell; empty when absent.
-pub(crate) fn num(x: Option<f64>) -> String {
-    x.map(|x| format!("{x}")).unwrap_or_default()
-}
-
-/// A CSV field, quoted when it holds a comma, a quote or a line break (RFC 4180).
-pub fn csv_field(text: &str) -> String {
-    if text.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", text.replace('"', "\"\""))
-    } else {
-        text.to_string()
-    }
-}
-
 impl Row {
-    /// The row as one CSV line (no line break), columns as [`CSV_HEADER`].
-    pub fn csv_line(&self) -> String {
-        let [l, r, c] = self.coords;
-        [
-            self.model.clone(),
-            l.to_string(),
-            r.to_string(),
-            c.to_string(),
-            csv_field(&self.name),
-            self.kind.name().to_string(),
-            self.view.to_string(),
-            self.method.clone(),
-            self.paper_form.to_string(),
-            num(self.u),
-            num(self.v),
-            num(Some(self.com_u)),
-            num(Some(self.com_v)),
-            num(self.cee_px),
-            num(self.cee_rel),
-            num(self.radius_px),
-            num(self.range),
-            num(Some(self.true_range)),
-            num(Some(self.bounding_radius_px)),
-            self.refusal.clone().unwrap_or_default(),
-            csv_field(self.refusal_message.as_deref().unwrap_or("")),
-        ]
-        .join(",")
+    /// The CSV form of the results: `model,layer,row,column,name,kind,view,method,paper_form,
+    /// u,v,com_u,com_v,cee_px,cee_rel,radius_px,range,true_range,bounding_radius_px,refusal,
+    /// refusal_message`.
+    pub fn csv_table() -> CsvTable<'static, Row> {
+        CsvTable::new()
+            .column("model", |r: &Row| plain(&r.model))
+            .column("layer", |r| plain(r.coords[0]))
+            .column("row", |r| plain(r.coords[1]))
+            .column("column", |r| plain(r.coords[2]))
+            .column("name", |r| text(&r.name))
+            .column("kind", |r| plain(r.kind.name()))
+            .column("view", |r| plain(r.view))
+            .column("method", |r| plain(&r.method))
+            .column("paper_form", |r| plain(r.paper_form))
+            .column("u", |r| num(r.u))
+            .column("v", |r| num(r.v))
+            .column("com_u", |r| num(Some(r.com_u)))
+            .column("com_v", |r| num(Some(r.com_v)))
+            .column("cee_px", |r| num(r.cee_px))
+            .column("cee_rel", |r| num(r.cee_rel))
+            .column("radius_px", |r| num(r.radius_px))
+            .column("range", |r| num(r.range))
+            .column("true_range", |r| num(Some(r.true_range)))
+            .column("bounding_radius_px", |r| num(Some(r.bounding_radius_px)))
+            .column("refusal", |r| plain(r.refusal.as_deref().unwrap_or("")))
+            .column("refusal_message", |r| {
+                opt_text(r.refusal_message.as_deref())
+            })
+    }
+
+    /// The timings' CSV form: `model,view,method,seconds`.
+    pub fn timings_table() -> CsvTable<'static, Row> {
+        CsvTable::new()
+            .column("model", |r: &Row| plain(&r.model))
+            .column("view", |r| plain(r.view))
+            .column("method", |r| plain(&r.method))
+            .column("seconds", |r| format!("{:.6}", r.seconds))
     }
 }
 
@@ -144,24 +136,14 @@ pub fn result_value<T: Serialize>(row: &T) -> serde_json::Value {
 
 /// Writes `results.csv` and `results.json` in `dir`.
 pub fn write_results(dir: &Path, rows: &[Row]) -> Result<()> {
-    let mut csv = String::with_capacity(rows.len() * 160);
-    csv.push_str(CSV_HEADER);
-    csv.push('\n');
-    for r in rows {
-        let _ = writeln!(csv, "{}", r.csv_line());
-    }
-    write_text(&dir.join("results.csv"), &csv)?;
+    write_text(&dir.join("results.csv"), &Row::csv_table().render(rows))?;
     let values: Vec<serde_json::Value> = rows.iter().map(result_value).collect();
     write_json(&dir.join("results.json"), &values)
 }
 
 /// Writes `timings.csv` in `dir`: the seconds of every method on every image.
 pub fn write_timings(dir: &Path, rows: &[Row]) -> Result<()> {
-    let mut csv = String::from("model,view,method,seconds\n");
-    for r in rows {
-        let _ = writeln!(csv, "{},{},{},{:.6}", r.model, r.view, r.method, r.seconds);
-    }
-    write_text(&dir.join("timings.csv"), &csv)
+    write_text(&dir.join("timings.csv"), &Row::timings_table().render(rows))
 }
 
 /// Reads the rows of a `results.json`.
@@ -204,16 +186,17 @@ pub(crate) mod tests {
 
     #[test]
     fn csv_lines_have_every_column_and_quote_text() {
-        let columns = CSV_HEADER.split(',').count();
+        let table = Row::csv_table();
+        let columns = table.header().split(',').count();
+        assert_eq!(columns, 21);
         let ok = row([9, 5, 5], View::Z, "cob", Some(1.5));
-        assert_eq!(ok.csv_line().split(',').count(), columns);
+        assert_eq!(table.line(&ok).split(',').count(), columns);
         let refused = row([9, 5, 5], View::Z, "ef", None);
-        let line = refused.csv_line();
+        let line = table.line(&refused);
         assert!(
             line.ends_with(",no_limb,\"no usable limb: 3 points, need 6\""),
             "{line}"
         );
-        assert_eq!(csv_field("a\"b"), "\"a\"\"b\"");
     }
 
     #[test]

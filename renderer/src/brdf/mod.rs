@@ -139,6 +139,18 @@ fn half() -> f64 {
 }
 
 impl BrdfSpec {
+    /// The principled BRDF of a dielectric (`metallic = 0`) at the scene file's default
+    /// specular level (0.5): what a rocky surface is given when only its colour and roughness
+    /// are chosen.
+    pub fn principled_dielectric(base_color: f64, roughness: f64) -> BrdfSpec {
+        BrdfSpec::Principled {
+            base_color,
+            roughness,
+            metallic: 0.0,
+            specular: half(),
+        }
+    }
+
     /// Checks every parameter; on failure returns the offending key and the problem.
     pub fn validate(&self) -> Result<(), (String, String)> {
         let unit = |key: &str, x: f64| -> Result<(), (String, String)> {
