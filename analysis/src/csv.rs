@@ -24,8 +24,11 @@ use std::fmt::Display;
 /// A CSV table over rows of type `T`: an ordered list of named columns, each a function from a
 /// row to its cell.
 pub struct CsvTable<'a, T> {
-    columns: Vec<(String, Box<dyn Fn(&T) -> String + 'a>)>,
+    columns: Vec<(String, Cell<'a, T>)>,
 }
+
+/// How a column writes its cell of a row.
+type Cell<'a, T> = Box<dyn Fn(&T) -> String + 'a>;
 
 impl<T> Default for CsvTable<'_, T> {
     fn default() -> Self {

@@ -4,6 +4,7 @@
 //!
 //! Positions follow `docs/conventions.md` §1 (pixel centres at `i + 0.5`); results follow §6.
 
+pub mod atomic_write;
 pub mod compare;
 pub mod csv;
 pub mod ellipse;

@@ -11,7 +11,8 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::images::ImageJob;
-use super::table::{Row, write_json};
+use super::table::Row;
+use crate::atomic_write;
 use crate::error::{AnalysisError, Result};
 use crate::image_io::read_image;
 use crate::methods::{self, Method};
@@ -181,7 +182,7 @@ pub fn analyse(
             .into_iter()
             .filter(|c| !names.contains(&c.method.as_str())),
     );
-    write_json(
+    atomic_write::json(
         &cache_path,
         &Cached {
             render_key: job.render_key.clone(),

@@ -6,7 +6,8 @@ use std::path::Path;
 
 use super::cubes::{CubeCell, ErrorCube, FinalCell};
 use super::sweep_results::{ShiftRow, SummaryRow, SweepResults, SweepRow, Usability, layer_name};
-use super::table::{Row, result_value, write_json, write_text};
+use super::table::{Row, result_value};
+use crate::atomic_write;
 use crate::csv::{CsvTable, num, opt_text, plain, text};
 use crate::error::Result;
 
@@ -37,7 +38,7 @@ pub fn write_cube_tables(
         .column("refusal", |(_, c)| {
             plain(c.refusal.as_deref().unwrap_or(""))
         });
-    write_text(&dir.join("error_cubes.csv"), &error_cubes.render(&cells))?;
+    atomic_write::text(&dir.join("error_cubes.csv"), &error_cubes.render(&cells))?;
 
     let pairs: Vec<(&FinalCell, &FinalCell)> = final_paper.iter().zip(final_all).collect();
     let best = |s: &Option<String>| plain(s.as_deref().unwrap_or(""));
@@ -62,7 +63,7 @@ pub fn write_cube_tables(
             num(a.means.get(m).copied().flatten())
         });
     }
-    write_text(&dir.join("final_cube.csv"), &final_cube.render(&pairs))
+    atomic_write::text(&dir.join("final_cube.csv"), &final_cube.render(&pairs))
 }
 
 /// Writes `results.csv/json`, `timings.csv`, `sweep_summary.csv`, `sweep_shift.csv` and
@@ -76,15 +77,15 @@ pub(crate) fn write_sweep_tables(out: &Path, res: &SweepResults) -> Result<()> {
             .column("azimuth_deg", |r| plain(r.azimuth_deg))
     };
     let results = point().columns_of(Row::csv_table(), |r: &SweepRow| &r.row);
-    write_text(&out.join("results.csv"), &results.render(res.rows))?;
+    atomic_write::text(&out.join("results.csv"), &results.render(res.rows))?;
     let timings = CsvTable::new()
         .column("parameter", |r: &SweepRow| plain(&r.parameter))
         .column("value_label", |r| text(&r.value_label))
         .column("azimuth_deg", |r| plain(r.azimuth_deg))
         .columns_of(Row::timings_table(), |r: &SweepRow| &r.row);
-    write_text(&out.join("timings.csv"), &timings.render(res.rows))?;
+    atomic_write::text(&out.join("timings.csv"), &timings.render(res.rows))?;
     let values: Vec<serde_json::Value> = res.rows.iter().map(result_value).collect();
-    write_json(&out.join("results.json"), &values)?;
+    atomic_write::json(&out.join("results.json"), &values)?;
 
     let parameter = res.sweep.parameter.key();
     let summary = CsvTable::new()
@@ -101,7 +102,7 @@ pub(crate) fn write_sweep_tables(out: &Path, res: &SweepResults) -> Result<()> {
         .column("p90_cee_rel", |s| num(s.p90_rel))
         .column("max_cee_rel", |s| num(s.max_rel))
         .column("usable", |s| plain(s.usable));
-    write_text(&out.join("sweep_summary.csv"), &summary.render(res.summary))?;
+    atomic_write::text(&out.join("sweep_summary.csv"), &summary.render(res.summary))?;
     let shift = CsvTable::new()
         .column("parameter", move |_: &ShiftRow| plain(parameter))
         .column("value", |s| plain(s.value))
@@ -113,7 +114,7 @@ pub(crate) fn write_sweep_tables(out: &Path, res: &SweepResults) -> Result<()> {
         .column("max_cee_change_px", |s| num(s.max_cee_change_px))
         .column("median_move_px", |s| num(s.median_move_px))
         .column("max_move_px", |s| num(s.max_move_px));
-    write_text(&out.join("sweep_shift.csv"), &shift.render(res.shifts))?;
+    atomic_write::text(&out.join("sweep_shift.csv"), &shift.render(res.shifts))?;
     let usable_rel = res.sweep.usable_rel;
     let usable = CsvTable::new()
         .column("parameter", move |_: &Usability| plain(parameter))
@@ -123,5 +124,5 @@ pub(crate) fn write_sweep_tables(out: &Path, res: &SweepResults) -> Result<()> {
         .column("last_usable", |u| opt_text(u.last_usable.as_deref()))
         .column("first_unusable", |u| opt_text(u.first_unusable.as_deref()))
         .column("usable_at", |u| text(&u.usable_at.join(" ")));
-    write_text(&out.join("usable.csv"), &usable.render(res.usable))
+    atomic_write::text(&out.join("usable.csv"), &usable.render(res.usable))
 }

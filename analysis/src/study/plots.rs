@@ -532,7 +532,7 @@ fn save_png(path: &Path, img: RgbImage) -> Result<()> {
         path: path.to_owned(),
         message: e.to_string(),
     })?;
-    super::table::write_bytes(path, &bytes)
+    crate::atomic_write::bytes(path, &bytes)
 }
 
 /// Writes every figure of a study into `OUT/plots/`; returns the files written.

@@ -20,8 +20,9 @@ use super::results::StudyResults;
 use super::spec::RenderPlan;
 use super::sweep_results::SweepResults;
 use super::sweep_spec::Parameter;
-use super::table::{Row, write_text};
+use super::table::Row;
 use super::view::View;
+use crate::atomic_write;
 use crate::error::Result;
 
 /// A block of the report.
@@ -924,8 +925,8 @@ fn sweep_document(res: &SweepResults, figures: &[PathBuf]) -> Vec<Block> {
 /// Writes a sweep's `report.md` and `report.html` into `out`.
 pub fn write_sweep(out: &Path, res: &SweepResults, figures: &[PathBuf]) -> Result<()> {
     let doc = sweep_document(res, figures);
-    write_text(&out.join("report.md"), &markdown(&doc, out))?;
-    write_text(
+    atomic_write::text(&out.join("report.md"), &markdown(&doc, out))?;
+    atomic_write::text(
         &out.join("report.html"),
         &html(
             &doc,
@@ -941,8 +942,8 @@ pub fn write_sweep(out: &Path, res: &SweepResults, figures: &[PathBuf]) -> Resul
 /// Writes `report.md` and `report.html` into `out`.
 pub fn write(out: &Path, res: &StudyResults, figures: &[PathBuf]) -> Result<()> {
     let doc = document(res, figures);
-    write_text(&out.join("report.md"), &markdown(&doc, out))?;
-    write_text(
+    atomic_write::text(&out.join("report.md"), &markdown(&doc, out))?;
+    atomic_write::text(
         &out.join("report.html"),
         &html(&doc, &format!("shapecube study {}", res.spec.study.name)),
     )

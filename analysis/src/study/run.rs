@@ -25,9 +25,10 @@ pub use super::outcome::{StudyOutcome, Timings};
 pub use super::results::StudyResults;
 use super::shard::write_shard;
 use super::spec::{RenderPlan, StudySpec, plan_of};
-use super::table::{Row, write_json, write_results, write_timings};
+use super::table::{Row, write_results, write_timings};
 use super::view::View;
 use super::{plots, report};
+use crate::atomic_write;
 use crate::error::Result;
 
 /// Runs the study `spec` (read from `spec_path`) as `opts` says.
@@ -137,8 +138,8 @@ pub(crate) fn finish_run(
     let final_all = final_cube(&cubes, &methods);
     write_results(out, &rows)?;
     write_timings(out, &rows)?;
-    write_json(&out.join("error_cubes.json"), &cubes)?;
-    write_json(
+    atomic_write::json(&out.join("error_cubes.json"), &cubes)?;
+    atomic_write::json(
         &out.join("final_cube.json"),
         &serde_json::json!({"paper_methods": final_paper, "all_methods": final_all}),
     )?;
@@ -165,6 +166,6 @@ pub(crate) fn finish_run(
     report::write(out, &results, &figures)?;
     outcome.timings = timings;
     outcome.rows = rows.len();
-    write_json(&out.join("run.json"), &outcome)?;
+    atomic_write::json(&out.join("run.json"), &outcome)?;
     Ok(outcome)
 }

@@ -29,8 +29,9 @@ use super::options::RunOptions;
 pub use super::options::Shard;
 use super::outcome::{StudyOutcome, Timings};
 use super::spec::StudySpec;
-use super::table::{Row, write_json};
+use super::table::Row;
 use super::view::View;
+use crate::atomic_write;
 use crate::error::{AnalysisError, Result};
 
 /// The result of one task (an image of one sweep point) in a shard file.
@@ -138,7 +139,7 @@ impl ShardFile {
         self.timings = timings;
         let dir = out.join("shards");
         std::fs::create_dir_all(&dir).map_err(|e| AnalysisError::io(&dir, e))?;
-        write_json(&Self::path(out, self.shard), &self)
+        atomic_write::json(&Self::path(out, self.shard), &self)
     }
 
     /// Reads a shard file.

@@ -52,9 +52,10 @@ pub use super::sweep_results::{
     ShiftRow, SummaryRow, SweepResults, SweepRow, Usability, shifts, summarise, usability,
 };
 pub use super::sweep_spec::{Parameter, QuickSweep, RenderingChoice, SweepPoint, SweepSpec};
-use super::table::{Row, write_json};
+use super::table::Row;
 use super::view::View;
 use super::{fingerprint, plots, report};
+use crate::atomic_write;
 use crate::error::{AnalysisError, Result};
 
 /// The tasks of a sweep: point after point, models × views within each.
@@ -257,7 +258,7 @@ pub(crate) fn finish_sweep(
     report::write_sweep(&out, &res, &figures)?;
     outcome.timings = res.timings;
     outcome.rows = rows.len();
-    write_json(&out.join("run.json"), &outcome)?;
+    atomic_write::json(&out.join("run.json"), &outcome)?;
     Ok(outcome)
 }
 

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::cube::RecordKind;
 use super::view::View;
+use crate::atomic_write;
 use crate::csv::{CsvTable, num, opt_text, plain, text};
 use crate::error::{AnalysisError, Result};
 
@@ -104,27 +105,6 @@ impl Row {
     }
 }
 
-/// Writes `bytes` to `path` atomically.
-pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
-    Ok(renderer::output::write_atomically(path, |w| {
-        std::io::Write::write_all(w, bytes)
-    })?)
-}
-
-/// Writes `text` to `path` atomically.
-pub fn write_text(path: &Path, text: &str) -> Result<()> {
-    write_bytes(path, text.as_bytes())
-}
-
-/// Writes `value` as pretty JSON to `path` atomically.
-pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| AnalysisError::Output {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })?;
-    write_text(path, &(text + "\n"))
-}
-
 /// A row as the results table holds it: every field but the seconds.
 pub fn result_value<T: Serialize>(row: &T) -> serde_json::Value {
     let mut v = serde_json::to_value(row).expect("rows serialise");
@@ -136,14 +116,14 @@ pub fn result_value<T: Serialize>(row: &T) -> serde_json::Value {
 
 /// Writes `results.csv` and `results.json` in `dir`.
 pub fn write_results(dir: &Path, rows: &[Row]) -> Result<()> {
-    write_text(&dir.join("results.csv"), &Row::csv_table().render(rows))?;
+    atomic_write::text(&dir.join("results.csv"), &Row::csv_table().render(rows))?;
     let values: Vec<serde_json::Value> = rows.iter().map(result_value).collect();
-    write_json(&dir.join("results.json"), &values)
+    atomic_write::json(&dir.join("results.json"), &values)
 }
 
 /// Writes `timings.csv` in `dir`: the seconds of every method on every image.
 pub fn write_timings(dir: &Path, rows: &[Row]) -> Result<()> {
-    write_text(&dir.join("timings.csv"), &Row::timings_table().render(rows))
+    atomic_write::text(&dir.join("timings.csv"), &Row::timings_table().render(rows))
 }
 
 /// Reads the rows of a `results.json`.

@@ -19,13 +19,13 @@ use super::records::{CubeReport, ModelRecord, Parents, Quality, RecordKind, summ
 use super::resume::{fnv64, previous_sheet_hash, recipe_hash, sheet_hash, up_to_date};
 use super::sheet::{Views, render_views, write_contact_sheet};
 use super::spec::{Coord, CubeSpec, plan};
+use crate::atomic_write;
 use crate::error::{AnalysisError, Result};
 use renderer::RenderError;
 use renderer::geometry::analogs::{self, Analog};
 use renderer::geometry::detail::apply_detail;
 use renderer::geometry::measures::{measure, one_sided_hausdorff, one_sided_hausdorff_bounded};
 use renderer::geometry::{ClosestPoint, MeshReport, TriMesh, refine};
-use renderer::output::write_atomically;
 
 /// Where the inputs come from, where the outputs go, and which models to build.
 #[derive(Clone, Debug, Default)]
@@ -369,13 +369,9 @@ impl BuildContext<'_> {
     }
 }
 
+/// Writes `value` as pretty JSON (no final line break) to `path` atomically.
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| AnalysisError::Output {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    write_atomically(path, |w| std::io::Write::write_all(w, text.as_bytes()))?;
-    Ok(())
+    atomic_write::bytes(path, atomic_write::pretty_json(path, value)?.as_bytes())
 }
 
 /// The models of `all` that `only` selects (all of them for `None`), in plan order.
