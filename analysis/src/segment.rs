@@ -98,11 +98,22 @@ pub struct BBox {
 }
 
 impl BBox {
+    /// Columns spanned.
     pub fn width(&self) -> usize {
         self.x1 - self.x0
     }
+    /// Rows spanned.
     pub fn height(&self) -> usize {
         self.y1 - self.y0
+    }
+    /// The box grown by `margin` pixels on every side, clipped to a `width × height` image.
+    pub fn grown(&self, margin: usize, width: usize, height: usize) -> BBox {
+        BBox {
+            x0: self.x0.saturating_sub(margin),
+            y0: self.y0.saturating_sub(margin),
+            x1: (self.x1 + margin).min(width),
+            y1: (self.y1 + margin).min(height),
+        }
     }
 }
 
@@ -446,15 +457,13 @@ mod tests {
     fn finds_the_body_and_ignores_noise_specks() {
         let mut img = disc(64, 48, 30.0, 20.0, 8.0, 200.0);
         let d = detect(&img).unwrap();
-        assert_eq!(
-            d.bbox,
-            BBox {
-                x0: 22,
-                y0: 12,
-                x1: 38,
-                y1: 28
-            }
-        );
+        let disc_box = BBox {
+            x0: 22,
+            y0: 12,
+            x1: 38,
+            y1: 28,
+        };
+        assert_eq!(d.bbox, disc_box);
         // Gaussian-like noise with a lone hot pixel: the speck does not widen the box.
         let mut state = 12345u64;
         for x in img.data.iter_mut() {
@@ -466,15 +475,7 @@ mod tests {
         img.data[5 * 64 + 60] = 250.0;
         let d = detect(&img).unwrap();
         assert!(d.stats.noise_sigma > 0.0);
-        assert_eq!(
-            d.bbox,
-            BBox {
-                x0: 22,
-                y0: 12,
-                x1: 38,
-                y1: 28
-            }
-        );
+        assert_eq!(d.bbox, disc_box);
     }
 
     #[test]

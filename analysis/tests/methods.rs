@@ -90,15 +90,7 @@ fn sphere_image(
 
 fn quantise(img: &Image, full_scale: f32) -> Image {
     let (_, max) = img.min_max();
-    Image {
-        width: img.width,
-        height: img.height,
-        data: img
-            .data
-            .iter()
-            .map(|&x| (x / max * full_scale).round())
-            .collect(),
-    }
+    img.map(|x| (x / max * full_scale).round())
 }
 
 #[test]
@@ -322,19 +314,10 @@ fn add_noise(img: &Image, sigma: f32, offset: f32, seed: u64) -> Image {
             .wrapping_add(1442695040888963407);
         ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     };
-    Image {
-        width: img.width,
-        height: img.height,
-        data: img
-            .data
-            .iter()
-            .map(|&x| {
-                let g =
-                    (-2.0 * uniform().ln()).sqrt() * (2.0 * std::f64::consts::PI * uniform()).cos();
-                (x + offset + sigma * g as f32).round().clamp(0.0, 255.0)
-            })
-            .collect(),
-    }
+    img.map(|x| {
+        let g = (-2.0 * uniform().ln()).sqrt() * (2.0 * std::f64::consts::PI * uniform()).cos();
+        (x + offset + sigma * g as f32).round().clamp(0.0, 255.0)
+    })
 }
 
 #[test]

@@ -99,7 +99,7 @@ use crate::ncc::{
     DirectImage, PreparedImage, PreparedTemplate, RunTemplate, ncc_maps, parabola_vertex,
     refine_peak,
 };
-use crate::segment::{BBox, otsu_threshold};
+use crate::segment::otsu_threshold;
 use crate::sphere::{LambertSphere, Projection};
 
 /// Grey-level or binarised correlation.
@@ -262,13 +262,7 @@ impl Method for Cls {
 
         // The image the templates are compared with: background removed, or binarised.
         let bg = det.stats.background;
-        let margin = 2;
-        let region = BBox {
-            x0: det.bbox.x0.saturating_sub(margin),
-            y0: det.bbox.y0.saturating_sub(margin),
-            x1: (det.bbox.x1 + margin).min(image.width),
-            y1: (det.bbox.y1 + margin).min(image.height),
-        };
+        let region = det.bbox.grown(2, image.width, image.height);
         // Binarised templates are cut at the same fraction of their bright level (the 99th
         // percentile of the lit pixels, robust to noise in the peak) as the image is.
         let cut = match self.config.threshold {

@@ -43,18 +43,12 @@ pub struct Cob {
 }
 
 impl Cob {
-    /// `background`: a fixed level subtracted from every pixel (negative results count as 0);
-    /// `None` measures it from the image and weights the body's pixels only (the default).
-    pub fn new(background: Option<f32>) -> Self {
+    /// `background`: a fixed level subtracted from every pixel (negative results count as 0),
+    /// `None` to measure it from the image and weight the body's pixels only (the default,
+    /// `cob`), or [`Background::Raw`] to weight `I` over the whole frame (`cob-raw`).
+    pub fn new(background: impl Into<Background>) -> Self {
         Self {
             background: background.into(),
-        }
-    }
-
-    /// The raw form (`cob-raw`): weights `I` over the whole frame, nothing subtracted.
-    pub fn raw() -> Self {
-        Self {
-            background: Background::Raw,
         }
     }
 }

@@ -225,13 +225,7 @@ impl Ef {
         let image = facts.image();
         let det = facts.detection()?;
         let bg = det.stats.background;
-        let pad = 3;
-        let region = BBox {
-            x0: det.bbox.x0.saturating_sub(pad),
-            y0: det.bbox.y0.saturating_sub(pad),
-            x1: (det.bbox.x1 + pad).min(image.width),
-            y1: (det.bbox.y1 + pad).min(image.height),
-        };
+        let region = det.bbox.grown(3, image.width, image.height);
         let t = self
             .threshold
             .unwrap_or_else(|| otsu_threshold(image, region));

@@ -14,18 +14,12 @@ pub struct Iwc {
 }
 
 impl Iwc {
-    /// `background`: a fixed level subtracted from every pixel (negative results count as 0);
-    /// `None` measures it from the image and weights the body's pixels only (the default).
-    pub fn new(background: Option<f32>) -> Self {
+    /// `background`: a fixed level subtracted from every pixel (negative results count as 0),
+    /// `None` to measure it from the image and weight the body's pixels only (the default,
+    /// `iwc`), or [`Background::Raw`] to weight `I²` over the whole frame (`iwc-raw`).
+    pub fn new(background: impl Into<Background>) -> Self {
         Self {
             background: background.into(),
-        }
-    }
-
-    /// The raw form (`iwc-raw`): weights `I²` over the whole frame, nothing subtracted.
-    pub fn raw() -> Self {
-        Self {
-            background: Background::Raw,
         }
     }
 }

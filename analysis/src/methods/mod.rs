@@ -141,7 +141,7 @@ pub const REGISTRY: &[Entry] = &[
         description: "centre of brightness of the raw frame (weights I everywhere)",
         paper: false,
         version: 1,
-        make: |_| Box::new(cob::Cob::raw()),
+        make: |_| Box::new(cob::Cob::new(cob::Background::Raw)),
     },
     Entry {
         name: "iwc",
@@ -155,7 +155,7 @@ pub const REGISTRY: &[Entry] = &[
         description: "intensity-weighted centroid of the raw frame (weights I² everywhere)",
         paper: false,
         version: 1,
-        make: |_| Box::new(iwc::Iwc::raw()),
+        make: |_| Box::new(iwc::Iwc::new(cob::Background::Raw)),
     },
     Entry {
         name: "cls",

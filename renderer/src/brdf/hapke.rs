@@ -247,22 +247,11 @@ impl TryFrom<HapkeToml> for HapkeSpec {
     fn try_from(t: HapkeToml) -> Result<Self, String> {
         let base = match t.preset {
             Some(p) => p.spec(),
-            None => HapkeSpec {
-                preset: None,
-                w: t.w.ok_or_else(|| {
-                    "hapke: `w` (single-scattering albedo) is required unless a `preset` is \
-                     given (one of: ceres, bennu, itokawa)"
-                        .to_string()
-                })?,
-                b: 0.0,
-                c: 0.0,
-                b_s0: 0.0,
-                h_s: 0.0,
-                b_c0: 0.0,
-                h_c: 0.0,
-                theta_bar_deg: 0.0,
-                k: 1.0,
-            },
+            None => HapkeSpec::isotropic(t.w.ok_or_else(|| {
+                "hapke: `w` (single-scattering albedo) is required unless a `preset` is given \
+                 (one of: ceres, bennu, itokawa)"
+                    .to_string()
+            })?),
         };
         Ok(HapkeSpec {
             preset: base.preset,

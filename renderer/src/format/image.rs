@@ -81,6 +81,15 @@ impl Image {
         }
     }
 
+    /// The image of the same size whose every pixel is `f` of this one's, in row-major order.
+    pub fn map(&self, f: impl FnMut(f32) -> f32) -> Self {
+        Self {
+            width: self.width,
+            height: self.height,
+            data: self.data.iter().copied().map(f).collect(),
+        }
+    }
+
     /// The value of pixel `(col i, row j)`.
     #[inline]
     pub fn get(&self, i: usize, j: usize) -> f32 {

@@ -619,15 +619,7 @@ mod tests {
     use super::*;
 
     fn tetra() -> TriMesh {
-        TriMesh {
-            vertices: vec![
-                DVec3::ZERO,
-                DVec3::new(1.0, 0.0, 0.0),
-                DVec3::new(0.0, 1.0, 0.0),
-                DVec3::new(0.0, 0.0, 1.0),
-            ],
-            faces: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-        }
+        crate::geometry::mesh::corner_tetrahedron(1.0)
     }
 
     #[test]

@@ -72,6 +72,21 @@ pub struct MassProperties {
     pub inertia: DMat3,
 }
 
+/// The tetrahedron of the origin, the unit points on x and y, and `(0, 0, apex_z)`, faces
+/// wound outward: the smallest closed mesh, for the mesh readers' and writers' tests.
+#[cfg(test)]
+pub(crate) fn corner_tetrahedron(apex_z: f64) -> TriMesh {
+    TriMesh {
+        vertices: vec![
+            DVec3::ZERO,
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(0.0, 0.0, apex_z),
+        ],
+        faces: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    }
+}
+
 impl TriMesh {
     /// Builds a mesh, checking that every vertex is finite and within ±[`MAX_COORDINATE`] and
     /// every index in range, and
