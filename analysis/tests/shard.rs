@@ -2,7 +2,6 @@
 //! shards merged equal one run byte for byte on every table (a study run and a sweep), and a
 //! shard killed and rerun redoes only its unfinished images.
 
-use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -160,20 +159,7 @@ fn a_killed_shard_rerun_redoes_only_its_unfinished_images() {
     let tmp = tempfile::tempdir().unwrap();
     let spec_path = spec_file(tmp.path(), "studies/paper.toml");
     let out = tmp.path().join("out");
-    let args: Vec<&OsStr> = [
-        "run",
-        spec_path.to_str().unwrap(),
-        "--quick",
-        "--only",
-        ONLY,
-        "--shard",
-        "1/2",
-        "--out",
-    ]
-    .into_iter()
-    .map(OsStr::new)
-    .chain([out.as_os_str()])
-    .collect();
+    let args = common::quick_run_args(&spec_path, ONLY, &["--shard", "1/2"], &out);
     let renders = out.join("renders");
     let before = common::kill_after_first_render(&args, &renders);
 

@@ -3,7 +3,6 @@
 //! the argmin of the mean CEE, resuming after a kill without rendering anything twice, and a
 //! changed spec redoing exactly what it changes.
 
-use std::ffi::OsStr;
 use std::process::Command;
 
 use analysis::study::table::read_results;
@@ -32,17 +31,7 @@ fn quick_study_is_complete_consistent_and_resumes() {
     };
 
     // A run killed mid-way: start the binary, kill it once the first renders are complete.
-    let args: Vec<&OsStr> = [
-        "run",
-        spec_path.to_str().unwrap(),
-        "--quick",
-        "--only",
-        ONLY,
-    ]
-    .into_iter()
-    .map(OsStr::new)
-    .chain([OsStr::new("--out"), out.as_os_str()])
-    .collect();
+    let args = common::quick_run_args(&spec_path, ONLY, &[], &out);
     let renders = out.join("renders");
     let before = common::kill_after_first_render(&args, &renders);
     // No half-written file is left under its final name: every PNG there decodes whole.

@@ -36,6 +36,9 @@ use renderer::sampling::{Frame, PixelSampler, cosine_hemisphere};
 use renderer::scene::{CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
+mod common;
+use common::{cpu_seconds, median};
+
 const SPP: u32 = 16;
 const ROW_STEP: u32 = 4;
 const RUNS: usize = 7;
@@ -56,26 +59,6 @@ enum Kind {
     Camera,
     Shadow,
     Bounce,
-}
-
-/// CPU seconds (user + system) this process has used, from `/proc/self/stat` (Linux; NaN
-/// elsewhere). The machines are shared: rates per CPU-second are steadier than wall-clock ones.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
-    let f: Vec<f64> = rest
-        .split_whitespace()
-        .map(|x| x.parse().unwrap_or(0.0))
-        .collect();
-    if f.len() < 13 {
-        return f64::NAN;
-    }
-    (f[11] + f[12]) / 100.0 // utime and stime, in clock ticks (USER_HZ = 100)
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[v.len() / 2]
 }
 
 fn rows(world: &World, bvh: &MeshBvh, face_normals: &[Vec3A]) -> Vec<Row> {

@@ -20,26 +20,8 @@ use renderer::sampling::{Frame, PixelSampler, cosine_hemisphere};
 use renderer::scene::{CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
-/// CPU seconds (user + system) this process has used, from `/proc/self/stat` (Linux); the
-/// machines are shared, so per-CPU-second rates are quoted beside wall-clock ones.
-fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
-    // Fields after the command name (which is in parentheses): utime is the 12th, stime 13th.
-    let rest = stat.rsplit_once(')').map(|(_, r)| r).unwrap_or("");
-    let f: Vec<f64> = rest
-        .split_whitespace()
-        .map(|x| x.parse().unwrap_or(0.0))
-        .collect();
-    if f.len() < 13 {
-        return f64::NAN;
-    }
-    (f[11] + f[12]) / 100.0 // clock ticks (USER_HZ = 100 on Linux)
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    v[v.len() / 2]
-}
+mod common;
+use common::{cpu_seconds, median};
 
 fn scene(body: &ShapeSpec, phase: f64, bounces: u32) -> SceneSpec {
     SceneSpec::default()

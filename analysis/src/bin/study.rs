@@ -175,17 +175,23 @@ fn parse_views(option: &str, text: Option<&str>) -> anyhow::Result<Option<Vec<Vi
     .transpose()
 }
 
+/// Says so on stderr when the spec names no shapes directory: the models are then built-in
+/// analogs, not the real ones.
+fn warn_if_analog(spec: &StudySpec) {
+    if spec.study.shapes.is_none() {
+        eprintln!(
+            "the spec names no shapes: using the built-in ANALOG shapes (not the real models)"
+        );
+    }
+}
+
 fn scene(args: SceneArgs) -> anyhow::Result<()> {
     set_threads(args.threads)?;
     let spec = StudySpec::load(&args.spec)?;
     let cells = parse_coords(&args.only).map_err(|e| anyhow::anyhow!("--only: {e}"))?;
     let views =
         parse_views("--view", args.view.as_deref())?.unwrap_or_else(|| spec.study.views.clone());
-    if spec.study.shapes.is_none() {
-        eprintln!(
-            "the spec names no shapes: using the built-in ANALOG shapes (not the real models)"
-        );
-    }
+    warn_if_analog(&spec);
     let opts = SceneFilesOptions {
         out_dir: args.out.clone(),
         quick: args.quick,
@@ -231,11 +237,7 @@ fn run(args: RunArgs, sweep: bool) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("--shard: {e}"))?;
     let only = parse_only(args.only.as_deref())?;
     let views = parse_views("--views", args.views.as_deref())?;
-    if spec.study.shapes.is_none() {
-        eprintln!(
-            "the spec names no shapes: using the built-in ANALOG shapes (not the real models)"
-        );
-    }
+    warn_if_analog(&spec);
     let opts = RunOptions {
         out_dir: args.out.clone(),
         quick: args.quick,

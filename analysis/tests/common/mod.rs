@@ -5,6 +5,7 @@
 #![allow(dead_code)]
 
 use std::collections::BTreeMap;
+use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant, SystemTime};
@@ -74,12 +75,28 @@ pub fn sidecar_times(dir: &Path) -> BTreeMap<PathBuf, SystemTime> {
         .collect()
 }
 
+/// `study run SPEC --quick --only ONLY [EXTRA…] --out OUT`.
+pub fn quick_run_args<'a>(
+    spec: &'a Path,
+    only: &'a str,
+    extra: &'a [&'a str],
+    out: &'a Path,
+) -> Vec<&'a OsStr> {
+    let mut args: Vec<&OsStr> = vec![
+        OsStr::new("run"),
+        spec.as_os_str(),
+        OsStr::new("--quick"),
+        OsStr::new("--only"),
+        OsStr::new(only),
+    ];
+    args.extend(extra.iter().map(OsStr::new));
+    args.extend([OsStr::new("--out"), out.as_os_str()]);
+    args
+}
+
 /// Starts `study` with `args`, kills it as soon as one render under `renders` is complete, and
 /// returns the complete renders' modification times (asserting there is at least one).
-pub fn kill_after_first_render(
-    args: &[&std::ffi::OsStr],
-    renders: &Path,
-) -> BTreeMap<PathBuf, SystemTime> {
+pub fn kill_after_first_render(args: &[&OsStr], renders: &Path) -> BTreeMap<PathBuf, SystemTime> {
     let mut child = Command::new(env!("CARGO_BIN_EXE_study"))
         .args(args)
         .stdout(Stdio::null())

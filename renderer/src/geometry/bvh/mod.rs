@@ -166,12 +166,7 @@ impl MeshBvh {
         tmax: f32,
     ) -> Option<TriangleHit> {
         let ray = ScalarRay::new(origin, dir, tmin);
-        let mut best = Best {
-            t: tmax,
-            slot: NO_SLOT,
-            b1: 0.0,
-            b2: 0.0,
-        };
+        let mut best = Best::none(tmax);
         let tris = &self.triangles;
         traverse(&self.bvh.nodes, &ray, &mut best, |node, best| {
             for slot in node.first_index..node.first_index + node.prim_count {
@@ -215,12 +210,7 @@ impl MeshBvh {
     pub fn unoccluded_binary(&self, origin: Vec3A, dir: Vec3A, tmin: f32, tmax: f32) -> bool {
         let ray = ScalarRay::new(origin, dir, tmin);
         // The limit stays `tmax`: an occlusion query culls by the segment, not by hits.
-        let mut best = Best {
-            t: tmax,
-            slot: NO_SLOT,
-            b1: 0.0,
-            b2: 0.0,
-        };
+        let mut best = Best::none(tmax);
         let tris = &self.triangles;
         let mut blocked = false;
         traverse(&self.bvh.nodes, &ray, &mut best, |node, _| {

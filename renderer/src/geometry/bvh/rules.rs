@@ -51,6 +51,19 @@ pub(crate) struct Best {
     pub(crate) b2: f32,
 }
 
+impl Best {
+    /// No hit yet; hits beyond `tmax` are culled.
+    #[inline]
+    pub(crate) fn none(tmax: f32) -> Best {
+        Best {
+            t: tmax,
+            slot: NO_SLOT,
+            b1: 0.0,
+            b2: 0.0,
+        }
+    }
+}
+
 /// Converts a point to the BVH's precision.
 #[inline]
 pub fn to_f32(v: DVec3) -> Vec3A {

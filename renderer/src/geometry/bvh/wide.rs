@@ -398,12 +398,7 @@ fn intersect_pack<V: Lanes>(pack: &TrianglePack, r: &Splat<V>, limit: f32) -> (V
 
 #[inline(always)]
 fn closest_kernel<V: Lanes>(bvh: &WideBvh, ray: &ScalarRay, tmax: f32) -> Best {
-    let mut best = Best {
-        t: tmax,
-        slot: NO_SLOT,
-        b1: 0.0,
-        b2: 0.0,
-    };
+    let mut best = Best::none(tmax);
     if bvh.nodes.is_empty() {
         return best;
     }
