@@ -21,12 +21,13 @@ sample's images, in pixels:
 Also writes convergence.json (every CEE and the render times) beside the runs.
 """
 import argparse
-import csv
 import json
 import pathlib
 import re
 import subprocess
 import sys
+
+from study_files import largest_difference, results_of, write_runnable
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenes" / "studies" / "paper.toml"
@@ -87,25 +88,7 @@ def spec_for(label, out):
     if rest:
         text = re.sub(r"^(max_bounces = .*)$", rf'\1\nbounce_sampling = "{rest[0]}"', text,
                       count=1, flags=re.M)
-    shapes = (ROOT / "scenes" / "shapes").as_posix()
-    text = re.sub(r'^shapes = ".*"', f'shapes = "{shapes}"', text, count=1, flags=re.M)
-    path = out / f"paper-{label}.toml"
-    path.write_text(text)
-    return path
-
-
-def cee(path):
-    with open(path, newline="") as f:
-        return {
-            f'{r["model"]}_{r["view"]}/{r["method"]}': (float(r["cee_px"]) if r["cee_px"] else None)
-            for r in csv.DictReader(f)
-        }
-
-
-def largest_difference(a, b, method):
-    d = [abs(a[k] - b[k]) for k in b if k.endswith("/" + method) and b[k] is not None
-         and a.get(k) is not None]
-    return max(d) if d else float("nan")
+    return write_runnable(text, out / f"paper-{label}.toml")
 
 
 def main():
@@ -135,7 +118,7 @@ def main():
              "--views", args.views],
             check=True,
         )
-        results[label] = cee(run_dir / "results.csv")
+        results[label] = results_of(run_dir / "results.csv")
         sidecars = [json.loads(p.read_text()) for p in (run_dir / "renders").glob("*.json")]
         seconds[label] = sum(s["render_seconds"] for s in sidecars) / max(len(sidecars), 1)
         spent[label] = {
@@ -145,13 +128,15 @@ def main():
                                     for s in sidecars) / max(len(sidecars), 1),
         }
     (out / "convergence.json").write_text(
-        json.dumps({"settings": SETTINGS, "cee": results, "seconds": seconds, "spent": spent},
+        json.dumps({"settings": SETTINGS,
+                    "cee": {label: {"/".join(k): v for k, v in res.items()}
+                            for label, res in results.items()}, "seconds": seconds, "spent": spent},
                    indent=1)
     )
-    methods = sorted({k.split("/")[1] for r in results.values() for k in r})
+    methods = sorted({k[2] for r in results.values() for k in r})
     if args.reference in results:
         ref = results[args.reference]
-        n = len({k.split("/")[0] for k in ref})
+        n = len({k[:2] for k in ref})
         print(f"\nlargest |CEE - CEE(ref)| over {n} images, px ({args.reference}: {SETTINGS[args.reference]})")
         print("| setting | spp | bounces | target | sampling | spp on body | s/image | "
               + " | ".join(methods) + " |")

@@ -29,12 +29,13 @@ The default sample is 45 images: 15 cells over all three layers (base models and
 3 views. Also writes criterion.json (every CEE, render seconds and samples) beside the runs.
 """
 import argparse
-import csv
 import json
 import pathlib
 import re
 import subprocess
 import sys
+
+from study_files import largest_difference, results_of, write_runnable
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenes" / "studies" / "paper.toml"
@@ -89,26 +90,7 @@ def spec_for(label, out, exposure):
     lines = "".join(f"{k} = {json.dumps(v)}\n" for k, v in keys.items())
     text, n = re.subn(r"^(max_bounces = .*\n)", rf"\1{lines}", text, count=1, flags=re.M)
     assert n == 1, "the paper spec has a max_bounces line"
-    shapes = (ROOT / "scenes" / "shapes").as_posix()
-    text = re.sub(r'^shapes = ".*"', f'shapes = "{shapes}"', text, count=1, flags=re.M)
-    path = out / f"paper-{label}-{exposure}.toml"
-    path.write_text(text)
-    return path
-
-
-def results_of(path):
-    """{(model, view, method): cee_px or None}."""
-    with open(path, newline="") as f:
-        return {
-            (r["model"], r["view"], r["method"]): (float(r["cee_px"]) if r["cee_px"] else None)
-            for r in csv.DictReader(f)
-        }
-
-
-def largest_difference(a, b, method):
-    d = [abs(a[k] - b[k]) for k in b if k[2] == method and b[k] is not None
-         and a.get(k) is not None]
-    return max(d) if d else float("nan")
+    return write_runnable(text, out / f"paper-{label}-{exposure}.toml")
 
 
 def means(res, method):

@@ -229,10 +229,8 @@ fn analog_cube_builds_resumes_and_records_quality() {
     let dir = tempfile::tempdir().unwrap();
     let spec = tiny_spec(["x.obj", "y.obj", "z.obj"]);
     let opts = BuildOptions {
-        shapes_dir: None,
         out_dir: dir.path().to_path_buf(),
-        force: false,
-        only: None,
+        ..BuildOptions::default()
     };
     let r = build_cube(&spec, &opts, &|_| {}).unwrap();
     assert_eq!((r.built, r.reused, r.models.len()), (9, 0, 9));
@@ -274,10 +272,9 @@ fn only_builds_the_selection_and_a_full_build_reuses_it() {
     let spec = tiny_spec(["x.obj", "y.obj", "z.obj"]);
     // A morph of 1-1-1 and 1-1-9 (neither selected) and the base 1-5-5.
     let opts = BuildOptions {
-        shapes_dir: None,
         out_dir: dir.path().to_path_buf(),
-        force: false,
         only: Some(vec![[1, 5, 5], [1, 1, 3], [1, 5, 5]]),
+        ..BuildOptions::default()
     };
     let r = build_cube(&spec, &opts, &|_| {}).unwrap();
     assert_eq!((r.built, r.reused, r.models.len()), (2, 0, 2));
@@ -318,10 +315,9 @@ fn only_refuses_coordinates_without_a_model() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let opts = BuildOptions {
-        shapes_dir: None,
         out_dir: out.clone(),
-        force: false,
         only: Some(vec![[2, 2, 2], [1, 5, 5], [9, 9, 8], [2, 2, 2]]),
+        ..BuildOptions::default()
     };
     let e = build_cube(&shipped(), &opts, &|_| {})
         .unwrap_err()

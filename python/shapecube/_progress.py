@@ -10,11 +10,7 @@ def render_reporter(progress: Any, label: str) -> tuple[Optional[Callable[[int, 
     if progress is None or progress is False:
         return None, lambda: None
     if progress is True:
-        try:
-            from tqdm.auto import tqdm  # type: ignore[import-untyped]
-        except ImportError as e:
-            raise ImportError("progress=True needs tqdm (pip install tqdm)") from e
-        bar = tqdm(total=None, desc=label, unit="px", unit_scale=True, leave=False)
+        bar = _tqdm()(total=None, desc=label, unit="px", unit_scale=True, leave=False)
 
         def update(done: int, total: int) -> None:
             if bar.total != total:
@@ -22,9 +18,7 @@ def render_reporter(progress: Any, label: str) -> tuple[Optional[Callable[[int, 
             bar.update(done - bar.n)
 
         return update, bar.close
-    if callable(progress):
-        return progress, lambda: None
-    raise TypeError(f"progress must be a callable, True, False or None, not {type(progress).__name__}")
+    return _given(progress)
 
 
 def study_reporter(progress: Any) -> tuple[Optional[Callable[[str, int, int], None]], Callable[[], None]]:
@@ -32,11 +26,7 @@ def study_reporter(progress: Any) -> tuple[Optional[Callable[[str, int, int], No
     if progress is None or progress is False:
         return None, lambda: None
     if progress is True:
-        try:
-            from tqdm.auto import tqdm  # type: ignore[import-untyped]
-        except ImportError as e:
-            raise ImportError("progress=True needs tqdm (pip install tqdm)") from e
-        bar = tqdm(total=None, unit="image", leave=False)
+        bar = _tqdm()(total=None, unit="image", leave=False)
 
         def update(stage: str, done: int, total: int) -> None:
             if bar.desc != stage:
@@ -47,6 +37,20 @@ def study_reporter(progress: Any) -> tuple[Optional[Callable[[str, int, int], No
             bar.update(done - bar.n)
 
         return update, bar.close
+    return _given(progress)
+
+
+def _tqdm() -> Any:
+    """tqdm's bar class, or an ImportError saying how to get it."""
+    try:
+        from tqdm.auto import tqdm  # type: ignore[import-untyped]
+    except ImportError as e:
+        raise ImportError("progress=True needs tqdm (pip install tqdm)") from e
+    return tqdm
+
+
+def _given(progress: Any) -> tuple[Any, Callable[[], None]]:
+    """The caller's own callable, or a TypeError for anything else."""
     if callable(progress):
         return progress, lambda: None
     raise TypeError(f"progress must be a callable, True, False or None, not {type(progress).__name__}")

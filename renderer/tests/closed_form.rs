@@ -136,26 +136,15 @@ fn check_all_sampled(brdf: BrdfSpec, body: &Body, tol: Tolerances, target: Optio
                 "{brdf:?} phase {phase:>5} az {azimuth:>5}: mean rel {:.2e} (terminator {:.2e}), flux {:.2e}, CoB {:.4} px",
                 e.mean_rel, e.terminator_rel, e.flux_rel, e.cob_px
             );
-            assert!(
-                e.mean_rel < tol.0,
-                "mean relative error {} at phase {phase} az {azimuth}",
-                e.mean_rel
-            );
-            assert!(
-                e.terminator_rel < tol.1,
-                "terminator error {} at phase {phase} az {azimuth}",
-                e.terminator_rel
-            );
-            assert!(
-                e.flux_rel < tol.2,
-                "flux error {} at phase {phase} az {azimuth}",
-                e.flux_rel
-            );
-            assert!(
-                e.cob_px < tol.3,
-                "CoB error {} px at phase {phase} az {azimuth}",
-                e.cob_px
-            );
+            let at = format!("at phase {phase} az {azimuth}");
+            for (what, value, limit) in [
+                ("mean relative error", e.mean_rel, tol.0),
+                ("terminator error", e.terminator_rel, tol.1),
+                ("flux error", e.flux_rel, tol.2),
+                ("CoB error (px)", e.cob_px, tol.3),
+            ] {
+                assert!(value < limit, "{what} {value} {at} (limit {limit})");
+            }
             worst = (
                 worst.0.max(e.mean_rel),
                 worst.1.max(e.terminator_rel),
