@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::images::ImageJob;
+use super::images::StudyImage;
 use super::table::Row;
 use crate::atomic_write;
 use crate::error::{AnalysisError, Result};
@@ -80,7 +80,7 @@ pub fn is_paper_form(name: &str) -> bool {
 /// ground truth), reusing the rows cached in `cache_dir`. Returns the rows (in the set's order)
 /// and how many were computed now.
 pub fn analyse(
-    job: &ImageJob,
+    job: &StudyImage,
     sidecar: &Sidecar,
     set: &MethodSet,
     renders: &Path,

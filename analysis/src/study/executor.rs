@@ -13,7 +13,7 @@ use renderer::geometry::HorizonMap;
 use super::cube::spec::Coord;
 use super::cube::{BuildOptions, CubeReport, Progress, build_cube};
 use super::estimates::{MethodSet, analyse};
-use super::images::ImageJob;
+use super::images::StudyImage;
 use super::options::{RunProgress, Shard};
 use super::outcome::Timings;
 use super::spec::{RenderPlan, StudySpec};
@@ -35,11 +35,11 @@ pub(crate) struct PlanStore {
 /// One image a run needs: a model × view of one plan store. Tasks of equal store and name are
 /// one image, rendered and analysed once.
 #[derive(Clone, Debug)]
-pub(crate) struct Task {
+pub(crate) struct StoredImage {
     /// Index into the stores.
     pub store: usize,
     /// The image.
-    pub job: ImageJob,
+    pub image: StudyImage,
 }
 
 /// What [`execute`] did.
@@ -73,7 +73,7 @@ impl Executed {
 }
 
 /// An image to produce and its store.
-type Job<'a> = (&'a ImageJob, &'a PlanStore);
+type ImageWithStore<'a> = (&'a StudyImage, &'a PlanStore);
 
 /// A render's sidecar, or why it failed.
 type Rendered = std::result::Result<Sidecar, String>;
@@ -113,14 +113,14 @@ fn same_model_groups<'a>(models: impl IntoIterator<Item = &'a Path>) -> Vec<Vec<
 }
 
 /// The distinct images of `tasks` (first occurrences, in task order) and, per task, its image.
-fn distinct(tasks: &[Task], stores: &[PlanStore]) -> (Vec<usize>, Vec<usize>) {
+fn distinct(tasks: &[StoredImage], stores: &[PlanStore]) -> (Vec<usize>, Vec<usize>) {
     let mut first: std::collections::HashMap<(PathBuf, String), usize> = Default::default();
     let mut images = Vec::new();
     let of_task = tasks
         .iter()
         .enumerate()
         .map(|(t, task)| {
-            let key = (stores[task.store].renders.clone(), task.job.name.clone());
+            let key = (stores[task.store].renders.clone(), task.image.name.clone());
             *first.entry(key).or_insert_with(|| {
                 images.push(t);
                 images.len() - 1
@@ -133,7 +133,7 @@ fn distinct(tasks: &[Task], stores: &[PlanStore]) -> (Vec<usize>, Vec<usize>) {
 /// Renders (where not current) and analyses the images of `tasks` in `shard` (all without
 /// one): image `i` of the distinct images, in task order, belongs to shard `i mod N`.
 pub(crate) fn execute(
-    tasks: &[Task],
+    tasks: &[StoredImage],
     stores: &[PlanStore],
     shard: Option<Shard>,
     set: &MethodSet,
@@ -145,11 +145,11 @@ pub(crate) fn execute(
     let mine: Vec<usize> = (0..images.len())
         .filter(|&i| shard.is_none_or(|s| s.owns(i)))
         .collect();
-    let jobs: Vec<(&ImageJob, &PlanStore)> = mine
+    let jobs: Vec<(&StudyImage, &PlanStore)> = mine
         .iter()
         .map(|&i| {
             let t = &tasks[images[i]];
-            (&t.job, &stores[t.store])
+            (&t.image, &stores[t.store])
         })
         .collect();
 
@@ -166,7 +166,7 @@ pub(crate) fn execute(
         to_render,
     });
     let rendered = AtomicUsize::new(0);
-    let pending: Vec<(&Job, Option<Sidecar>)> = jobs.iter().zip(current).collect();
+    let pending: Vec<(&ImageWithStore, Option<Sidecar>)> = jobs.iter().zip(current).collect();
     // The images of one model go together, one after another, so that its horizon map is
     // built once for them all (the renders inside are parallel).
     let groups = same_model_groups(jobs.iter().map(|(job, _)| job.obj.as_path()));
@@ -209,7 +209,7 @@ pub(crate) fn execute(
     progress(RunProgress::Stage("methods"));
     let t2 = Instant::now();
     let estimated = AtomicUsize::new(0);
-    let inputs: Vec<(&Job, &Rendered)> = jobs.iter().zip(&sidecars).collect();
+    let inputs: Vec<(&ImageWithStore, &Rendered)> = jobs.iter().zip(&sidecars).collect();
     let analysed: Vec<std::result::Result<Vec<Row>, String>> =
         bounded_map(&inputs, |((job, store), sidecar)| {
             let sidecar = sidecar.as_ref().map_err(Clone::clone)?;
@@ -266,7 +266,7 @@ pub(crate) fn create_dirs(dirs: &[&Path]) -> Result<()> {
 
 /// The rows of every task, and the failed images, from per-task results (all present).
 pub(crate) fn collect_rows(
-    tasks: &[Task],
+    tasks: &[StoredImage],
     results: Vec<Option<std::result::Result<Vec<Row>, String>>>,
 ) -> (Vec<Vec<Row>>, Vec<(String, String)>) {
     let mut rows = Vec::with_capacity(tasks.len());
@@ -275,7 +275,7 @@ pub(crate) fn collect_rows(
         match r {
             Some(Ok(r)) => rows.push(r),
             Some(Err(e)) => {
-                failures.push((task.job.name.clone(), e));
+                failures.push((task.image.name.clone(), e));
                 rows.push(Vec::new());
             }
             None => rows.push(Vec::new()),
@@ -285,8 +285,8 @@ pub(crate) fn collect_rows(
 }
 
 /// The image names of `tasks`, in order.
-pub(crate) fn tasks_names(tasks: &[Task]) -> Vec<String> {
-    tasks.iter().map(|t| t.job.name.clone()).collect()
+pub(crate) fn tasks_names(tasks: &[StoredImage]) -> Vec<String> {
+    tasks.iter().map(|t| t.image.name.clone()).collect()
 }
 
 #[cfg(test)]

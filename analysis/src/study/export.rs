@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use super::cubes::{CubeCell, ErrorCube, FinalCell};
+use super::error_cubes::{CubeCell, ErrorCube, FinalCell};
 use super::sweep_results::{ShiftRow, SummaryRow, SweepResults, SweepRow, Usability, layer_name};
 use super::table::{Row, result_value};
 use crate::atomic_write;

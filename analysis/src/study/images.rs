@@ -30,7 +30,7 @@ pub const RENDER_VERSION: u32 = 2;
 
 /// One image of the study: a model seen from one view.
 #[derive(Clone, Debug)]
-pub struct ImageJob {
+pub struct StudyImage {
     /// The model, as recorded by the cube builder.
     pub model: ModelRecord,
     /// The view.
@@ -43,9 +43,9 @@ pub struct ImageJob {
     pub render_key: String,
 }
 
-impl ImageJob {
+impl StudyImage {
     /// The job for `model` (its OBJ in `cube_dir`) seen from `view` with `plan`.
-    pub fn new(model: &ModelRecord, cube_dir: &Path, view: View, plan: &RenderPlan) -> ImageJob {
+    pub fn new(model: &ModelRecord, cube_dir: &Path, view: View, plan: &RenderPlan) -> StudyImage {
         let name = format!("{}_{}", model.stem, view);
         let key = serde_json::json!({
             "version": RENDER_VERSION,
@@ -53,7 +53,7 @@ impl ImageJob {
             "view": view,
             "plan": plan,
         });
-        ImageJob {
+        StudyImage {
             model: model.clone(),
             view,
             obj: cube_dir.join(&model.obj),

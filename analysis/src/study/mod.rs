@@ -3,7 +3,8 @@
 //! Data flows one way: the [`spec`] (with its [`render_plan`] and [`sweep_spec`]) → the
 //! [`cube`] (normalised and morphed models) → one scene per model and [`view`], rendered into
 //! the image store ([`images`]) → the centroiding methods ([`estimates`]) → the results
-//! [`table`], error and final [`cubes`] and their CSV [`export`], [`plots`] and the [`report`].
+//! [`table`], the error and final cubes ([`error_cubes`]) and their CSV [`export`], [`plots`]
+//! and the [`report`].
 //! The value types a run passes along ([`options`], [`outcome`], [`results`],
 //! [`sweep_results`]) sit below the stages; the [`executor`] renders and analyses a list of
 //! images; [`run`] and [`sweep`] drive it (a sweep runs one study per value of a swept
@@ -11,7 +12,7 @@
 //! is needed to analyse a single image.
 
 pub mod cube;
-pub mod cubes;
+pub mod error_cubes;
 pub mod estimates;
 pub mod executor;
 pub mod export;

@@ -23,7 +23,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::cube::RecordKind;
-use super::cubes::{CubeCell, ErrorCube, FinalCell};
+use super::error_cubes::{CubeCell, ErrorCube, FinalCell};
 use super::results::StudyResults;
 use super::sweep_results::{SummaryRow, SweepResults};
 use super::table::Row;

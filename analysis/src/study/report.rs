@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use base64::Engine as _;
 use renderer::scene::BounceSampling;
 
-use super::cubes::{FinalCell, MethodStats, method_stats};
+use super::error_cubes::{FinalCell, MethodStats, method_stats};
 use super::estimates::is_paper_form;
 use super::outcome::Timings;
 use super::results::StudyResults;
@@ -191,7 +191,7 @@ fn findings(res: &StudyResults, stats: &[MethodStats]) -> Vec<Vec<String>> {
             Some((r.cee_px? - c.cee_px?).abs())
         })
         .collect();
-    if let Some(m) = super::cubes::median(&mut diffs) {
+    if let Some(m) = super::error_cubes::median(&mut diffs) {
         let cob_median = stat("cob").and_then(|s| s.median_px).unwrap_or(f64::NAN);
         out.push(vec![
             finding,
@@ -471,7 +471,7 @@ fn document(res: &StudyResults, figures: &[PathBuf]) -> Vec<Block> {
                 );
             }
             let mut margins: Vec<f64> = cells.iter().filter_map(|f| f.margin_px).collect();
-            row.push(px(super::cubes::median(&mut margins)));
+            row.push(px(super::error_cubes::median(&mut margins)));
             table.push(row);
         }
         doc.push(Block::Table(header, table));

@@ -1,7 +1,7 @@
 //! Everything the tables, plots and report of a run are made from.
 
 use super::cube::CubeReport;
-use super::cubes::{ErrorCube, FinalCell};
+use super::error_cubes::{ErrorCube, FinalCell};
 use super::outcome::Timings;
 use super::spec::{RenderPlan, StudySpec};
 use super::table::Row;

@@ -1,7 +1,7 @@
 //! `study run`: from the spec to the report, in four timed stages.
 //!
 //! 1. **cube**: build or reuse the shape cube in `OUT/cube/` ([`build_cube`](super::cube::build_cube));
-//! 2. **render**: every model × view into `OUT/renders/` ([`ImageJob::render`]), in parallel,
+//! 2. **render**: every model × view into `OUT/renders/` ([`StudyImage::render`]), in parallel,
 //!    skipping current renders;
 //! 3. **methods**: every method on every image ([`analyse`](super::estimates::analyse)), reusing `OUT/estimates/`;
 //! 4. **report**: `results.csv/json`, error cubes, final cubes, plots, `report.md/html`.
@@ -16,10 +16,12 @@ use std::path::Path;
 use std::time::Instant;
 
 use super::cube::CubeReport;
-use super::cubes::{error_cubes, final_cube};
+use super::error_cubes::{error_cubes, final_cube};
 use super::estimates::{MethodSet, is_paper_form};
-use super::executor::{PlanStore, Task, collect_rows, create_dirs, cube_for, execute, tasks_names};
-use super::images::ImageJob;
+use super::executor::{
+    PlanStore, StoredImage, collect_rows, create_dirs, cube_for, execute, tasks_names,
+};
+use super::images::StudyImage;
 pub use super::options::{RunOptions, RunProgress};
 pub use super::outcome::{StudyOutcome, Timings};
 pub use super::results::StudyResults;
@@ -69,13 +71,13 @@ pub fn run_study(
         renders,
         estimates,
     }];
-    let tasks: Vec<Task> = cube
+    let tasks: Vec<StoredImage> = cube
         .models
         .iter()
         .flat_map(|m| {
-            views.iter().map(|&v| Task {
+            views.iter().map(|&v| StoredImage {
                 store: 0,
-                job: ImageJob::new(m, &cube_dir, v, &plan),
+                image: StudyImage::new(m, &cube_dir, v, &plan),
             })
         })
         .collect();

@@ -1,7 +1,7 @@
 //! `study scene`: the scene of a study image as a `render-scene` TOML file, with the model's
 //! OBJ beside it, so that one image can be reproduced and varied outside the study.
 //!
-//! The scene is the one the study renders ([`ImageJob::scene`], with the run's plan, quick or
+//! The scene is the one the study renders ([`StudyImage::scene`], with the run's plan, quick or
 //! full), written by [`renderer::scene::SceneSpec::to_toml`]; only its mesh path changes, to
 //! the copy of the model beside the file. The models are built (or reused) by the cube builder
 //! in `DIR/cube/`, as `study run` builds them in its own `cube/`, so `render-scene` on a
@@ -14,7 +14,7 @@ use renderer::scene::ShapeSpec;
 
 use super::cube::spec::Coord;
 use super::executor::{create_dirs, cube_for};
-use super::images::ImageJob;
+use super::images::StudyImage;
 use super::options::RunProgress;
 use super::spec::StudySpec;
 use super::spec::plan_of;
@@ -77,7 +77,7 @@ pub fn write_scene_files(
         let bytes = std::fs::read(&built).map_err(|e| AnalysisError::io(&built, e))?;
         write_atomically(&beside, |w| std::io::Write::write_all(w, &bytes))?;
         for &view in &opts.views {
-            let job = ImageJob::new(model, &cube_dir, view, &plan);
+            let job = StudyImage::new(model, &cube_dir, view, &plan);
             let mut scene = job.scene(&plan, radius, spec_path);
             scene.base_dir = out.clone();
             scene.body.shape = ShapeSpec::Mesh(model.obj.clone().into());

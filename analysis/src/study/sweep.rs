@@ -42,8 +42,10 @@ use std::time::Instant;
 
 use super::cube::CubeReport;
 use super::estimates::MethodSet;
-use super::executor::{PlanStore, Task, collect_rows, create_dirs, cube_for, execute, tasks_names};
-use super::images::ImageJob;
+use super::executor::{
+    PlanStore, StoredImage, collect_rows, create_dirs, cube_for, execute, tasks_names,
+};
+use super::images::StudyImage;
 use super::options::{RunOptions, RunProgress};
 use super::outcome::StudyOutcome;
 use super::shard::write_shard;
@@ -65,7 +67,7 @@ fn tasks_of(
     cube: &CubeReport,
     cube_dir: &Path,
     views: &[View],
-) -> Vec<Task> {
+) -> Vec<StoredImage> {
     points
         .iter()
         .flat_map(|p| {
@@ -74,9 +76,9 @@ fn tasks_of(
                 .position(|s| s.plan == p.plan)
                 .expect("every point has its store");
             cube.models.iter().flat_map(move |m| {
-                views.iter().map(move |&v| Task {
+                views.iter().map(move |&v| StoredImage {
                     store,
-                    job: ImageJob::new(m, cube_dir, v, &p.plan),
+                    image: StudyImage::new(m, cube_dir, v, &p.plan),
                 })
             })
         })
