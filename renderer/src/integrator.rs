@@ -28,7 +28,7 @@ use crate::adaptive::{self, PixelEstimate, SamplingReport};
 use crate::geometry::body::NO_FACE;
 use crate::geometry::bvh::to_f32;
 use crate::geometry::packet::{LANES, RayPacket, SimdLevel, TraceMode, trace_mode};
-use crate::geometry::{HorizonMap, SurfaceHit};
+use crate::geometry::{HorizonMap, SurfaceHit, TriMesh};
 use crate::indirect_filter::{self, SurfacePoint};
 use crate::sampling::{Frame, PixelSampler, uniform_cone};
 use crate::world::World;
@@ -121,7 +121,7 @@ pub fn render_cancellable(
     };
     let passes = adaptive::pass_sizes(spp, world.spec.render.is_adaptive());
     let counters = Counters::default();
-    // Built here, before the tiles run, rather than by whichever tile asks first.
+    // Made here (its faces are probed as paths first bounce from them), before the tiles run.
     world.horizon();
     let mut tiles: Vec<Tile> = (0..h.div_ceil(TILE))
         .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
@@ -526,7 +526,7 @@ struct Tracer<'a> {
     convex: bool,
     epsilon: f32,
     /// Where bounce rays can meet the body, for the horizon sampling strategy.
-    horizon: Option<&'a HorizonMap>,
+    horizon: Option<(&'a HorizonMap, &'a TriMesh)>,
     /// Single rays, or packets with which kernels, for [`Tracer::trace_batch`].
     mode: TraceMode,
 }
@@ -778,7 +778,9 @@ impl<'a> Tracer<'a> {
     fn sample_bounce(&self, v: &Vertex, u: glam::Vec2, vertex: u32) -> Option<(Vec3A, f32)> {
         let brdf = &self.world.brdf;
         let region = match self.horizon {
-            Some(map) if v.face != NO_FACE && vertex == 0 => map.region(v.face),
+            Some((map, mesh)) if v.face != NO_FACE && vertex == 0 => {
+                map.region(&self.world.body, mesh, v.face)
+            }
             _ => None,
         };
         let Some(region) = region else {

@@ -125,6 +125,10 @@ pub fn render_in_memory(
         .map(|r| r.warnings())
         .unwrap_or_default();
     let start = Instant::now();
+    let made = world
+        .horizon()
+        .map(|(map, _)| (map.probe_seconds(), map.probed()));
+    let horizon_setup_s = start.elapsed().as_secs_f64();
     let layers = Layers {
         depth: spec.output.depth,
         normals: spec.output.normals,
@@ -163,6 +167,14 @@ pub fn render_in_memory(
     );
     if let Some(model) = &mut sidecar.model {
         model.metadata = options.model_metadata.clone();
+    }
+    if let (Some(t), Some((map, _)), Some((probe_s, probed))) =
+        (&mut sidecar.timings, world.horizon(), made)
+    {
+        t.horizon_setup_s = Some(horizon_setup_s);
+        t.horizon_probe_cpu_s = Some(map.probe_seconds() - probe_s);
+        t.horizon_entries_probed = Some(map.probed() - probed);
+        t.horizon_faces = Some(map.len());
     }
     Ok(Rendered {
         name: spec.name.clone(),

@@ -174,6 +174,46 @@ pub struct Sidecar {
     /// renderer does not write it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub body_radius: Option<f64>,
+    /// Seconds of the render's stages (absent from older sidecars).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "lenient"
+    )]
+    pub timings: Option<TimingsRecord>,
+}
+
+/// Seconds of a render's stages: what a large model costs before and while rays are traced.
+/// Stages a render did not run (a mesh loaded once for many views, an analytic body, no
+/// horizon map) are absent.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TimingsRecord {
+    /// Reading and checking the mesh file, wall clock.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub load_s: Option<f64>,
+    /// Building the BVH, wall clock.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bvh_s: Option<f64>,
+    /// Volume, centre of mass and bounding radius, wall clock.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass_properties_s: Option<f64>,
+    /// Making the horizon map before the first ray (its fingerprint and face groups), wall
+    /// clock; 0 when the map came from an earlier render.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizon_setup_s: Option<f64>,
+    /// Probing horizon entries on first use during this render, CPU seconds summed over
+    /// threads (part of `render_s`' wall clock).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizon_probe_cpu_s: Option<f64>,
+    /// Horizon entries probed during this render.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizon_entries_probed: Option<usize>,
+    /// Faces the horizon map covers.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizon_faces: Option<usize>,
+    /// Integrator and sensor, wall clock (as `render_seconds`).
+    pub render_s: f64,
 }
 
 /// A field that reads as `None` when it does not match its schema (another tool's record).
@@ -296,6 +336,13 @@ impl Sidecar {
             render_seconds: Some(render_seconds),
             warnings,
             body_radius: None,
+            timings: Some(TimingsRecord {
+                load_s: world.setup.load,
+                bvh_s: world.setup.bvh,
+                mass_properties_s: world.setup.mass_properties,
+                render_s: render_seconds,
+                ..TimingsRecord::default()
+            }),
         }
     }
 

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 use std::sync::{Arc, OnceLock};
+use std::time::Instant;
 
 use glam::{DVec3, Vec3A};
 use serde::Serialize;
@@ -30,6 +31,18 @@ pub struct Sun {
     pub azimuth_deg: f64,
 }
 
+/// Wall-clock seconds of a world's stages before any ray is traced (`None`: not done here,
+/// e.g. a mesh handed in already loaded, or an analytic body).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SetupSeconds {
+    /// Reading and checking the mesh file (generating an analog).
+    pub load: Option<f64>,
+    /// Volume, centre of mass and bounding radius.
+    pub mass_properties: Option<f64>,
+    /// The BVH.
+    pub bvh: Option<f64>,
+}
+
 /// Everything the integrator needs.
 pub struct World {
     /// The scene as written.
@@ -44,6 +57,8 @@ pub struct World {
     pub brdf: Box<dyn Brdf>,
     /// What loading the mesh found (None for analytic bodies).
     pub mesh_report: Option<MeshReport>,
+    /// Wall-clock seconds of the stages before any ray (none for analytic bodies).
+    pub setup: SetupSeconds,
     /// The faces' horizon regions, built on first use ([`World::horizon`]) or taken from
     /// another render of the same geometry ([`World::reuse_horizon`]).
     horizon: OnceLock<Option<Arc<HorizonMap>>>,
@@ -61,15 +76,23 @@ impl World {
     /// The spec is validated first (a scene built in code gets the same checks as a file).
     pub fn with_mesh(spec: SceneSpec, mesh: Option<(TriMesh, MeshReport)>) -> Result<World> {
         spec.check()?;
+        let mut setup = SetupSeconds::default();
         let (body, mesh_report) = match &spec.body.shape {
             ShapeSpec::Mesh(_) => {
                 let path = spec.mesh_path().expect("a mesh body has a mesh path");
                 let path = path.as_path();
                 let (mesh, report) = match mesh {
                     Some(m) => m,
-                    None => TriMesh::load(path)?,
+                    None => {
+                        let start = Instant::now();
+                        let loaded = TriMesh::load(path)?;
+                        setup.load = Some(start.elapsed().as_secs_f64());
+                        loaded
+                    }
                 };
-                let body = Body::from_mesh(mesh, spec.body.smooth_normals);
+                let (body, seconds) = Body::from_mesh_timed(mesh, spec.body.smooth_normals);
+                setup.mass_properties = Some(seconds.mass_properties);
+                setup.bvh = Some(seconds.bvh);
                 let volume = body.volume;
                 if volume.is_nan() || volume <= 0.0 {
                     return Err(RenderError::mesh(
@@ -84,12 +107,14 @@ impl World {
             ShapeSpec::Analog(key) => {
                 let analog = crate::geometry::analogs::find(key)
                     .expect("analog keys are checked when the scene is parsed");
+                let start = Instant::now();
                 let mesh = analog.mesh(0);
+                setup.load = Some(start.elapsed().as_secs_f64());
                 let report = mesh.edge_report();
-                (
-                    Body::from_mesh(mesh, spec.body.smooth_normals),
-                    Some(report),
-                )
+                let (body, seconds) = Body::from_mesh_timed(mesh, spec.body.smooth_normals);
+                setup.mass_properties = Some(seconds.mass_properties);
+                setup.bvh = Some(seconds.bvh);
+                (body, Some(report))
             }
             ShapeSpec::Sphere { radius, center } => {
                 (Body::ellipsoid(*center, DVec3::splat(*radius)), None)
@@ -154,6 +179,7 @@ impl World {
             sun,
             brdf,
             mesh_report,
+            setup,
             horizon: OnceLock::new(),
         })
     }
@@ -231,11 +257,17 @@ impl World {
         }
     }
 
-    /// The horizon regions bounce directions are aimed at ([`crate::geometry::horizon`]): for
-    /// mesh bodies rendered with interreflection and `render.bounce_sampling = "horizon"`,
-    /// built on the first call (faces in parallel; the same map on any number of threads).
-    pub fn horizon(&self) -> Option<&HorizonMap> {
-        self.horizon.get_or_init(|| self.build_horizon()).as_deref()
+    /// The horizon regions bounce directions are aimed at ([`crate::geometry::horizon`]), with
+    /// the mesh they are probed in: for mesh bodies rendered with interreflection and
+    /// `render.bounce_sampling = "horizon"`. The map is made on the first call with no face
+    /// probed; a face is probed when a path first bounces from it
+    /// ([`HorizonMap::region`]), the same entry on any number of threads.
+    pub fn horizon(&self) -> Option<(&HorizonMap, &TriMesh)> {
+        let map = self
+            .horizon
+            .get_or_init(|| self.build_horizon())
+            .as_deref()?;
+        Some((map, self.horizon_mesh()?))
     }
 
     /// [`World::horizon`], shared: to hand to [`World::reuse_horizon`] of the next render of
@@ -246,8 +278,9 @@ impl World {
 
     /// Takes `map` as this world's horizon map instead of building one, when the world uses
     /// one, has not yet got it, and `map` was built for the same geometry (the same
-    /// [`HorizonMap::fingerprint_of`]): then the image is the one a fresh build gives, bit for
-    /// bit. Returns whether the map was taken.
+    /// [`HorizonMap::fingerprint_of`]) and groups faces alike ([`World::horizon_cell`]): then
+    /// the image is the one a fresh build gives, bit for bit. Returns whether the map was
+    /// taken.
     pub fn reuse_horizon(&self, map: Arc<HorizonMap>) -> bool {
         if self.horizon.get().is_some() {
             return false;
@@ -255,7 +288,9 @@ impl World {
         let Some(mesh) = self.horizon_mesh() else {
             return false;
         };
-        if map.fingerprint() != HorizonMap::fingerprint_of(&self.body, mesh) {
+        if map.cell().to_bits() != self.horizon_cell(mesh).to_bits()
+            || map.fingerprint() != HorizonMap::fingerprint_of(&self.body, mesh)
+        {
             return false;
         }
         self.horizon.set(Some(map)).is_ok()
@@ -276,8 +311,34 @@ impl World {
     }
 
     fn build_horizon(&self) -> Option<Arc<HorizonMap>> {
-        self.horizon_mesh()
-            .map(|mesh| Arc::new(HorizonMap::build(&self.body, mesh)))
+        self.horizon_mesh().map(|mesh| {
+            Arc::new(HorizonMap::lazy_grouped(
+                &self.body,
+                mesh,
+                self.horizon_cell(mesh),
+            ))
+        })
+    }
+
+    /// The side of the cells whose faces share a horizon entry
+    /// ([`HorizonMap::lazy_grouped`]), 0 for an entry per face. Faces are grouped when the
+    /// mean face is no larger than a pixel's footprint at the body's nearest point (distance
+    /// to the centre of mass less the bounding radius, over the focal length in pixels), in
+    /// cells of two footprints: there, one probe per face would cost more than the image can
+    /// show, and a model's faces larger than that keep entries of their own. A function of the
+    /// geometry and the camera alone.
+    pub fn horizon_cell(&self, mesh: &TriMesh) -> f64 {
+        let faces = mesh.faces.len().max(1) as f64;
+        let mean_face_area = mesh.area() / faces;
+        let nearest = (self.camera.position.distance(self.body.center_of_mass)
+            - self.body.bounding_radius)
+            .max(0.0);
+        let footprint = nearest / self.camera.f_px;
+        if footprint * footprint >= mean_face_area {
+            2.0 * footprint
+        } else {
+            0.0
+        }
     }
 
     /// The radiance of a flat facet whose normal points at the Sun, seen from the camera at

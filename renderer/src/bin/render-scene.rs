@@ -135,5 +135,34 @@ fn render_one(path: &Path, args: &Args) -> Result<()> {
         world.spec.render.max_bounces,
         summary.files[0].with_extension("{exr,png,json}").display()
     );
+    if let Some(t) = &summary.sidecar.timings {
+        println!("  {}", stage_seconds(t));
+    }
     Ok(())
+}
+
+/// The stages' seconds of a render, on one line: `load 1.23 s, BVH …, render … s`.
+fn stage_seconds(t: &renderer::sidecar::TimingsRecord) -> String {
+    let mut parts = Vec::new();
+    for (name, value) in [
+        ("load", t.load_s),
+        ("mass properties", t.mass_properties_s),
+        ("BVH", t.bvh_s),
+        ("horizon map", t.horizon_setup_s),
+    ] {
+        if let Some(v) = value {
+            parts.push(format!("{name} {v:.2} s"));
+        }
+    }
+    if let (Some(cpu), Some(probed), Some(faces)) = (
+        t.horizon_probe_cpu_s,
+        t.horizon_entries_probed,
+        t.horizon_faces,
+    ) {
+        parts.push(format!(
+            "horizon probes {cpu:.2} CPU s ({probed} entries for {faces} faces)"
+        ));
+    }
+    parts.push(format!("render {:.2} s", t.render_s));
+    format!("stages: {}", parts.join(", "))
 }

@@ -1,5 +1,7 @@
 //! The rendered body: a triangle mesh behind a BVH, or an analytic sphere or ellipsoid.
 
+use std::time::Instant;
+
 use glam::{DVec3, Vec3A};
 
 use super::bvh::packet::{LANES, RayPacket, SimdLevel};
@@ -47,6 +49,15 @@ pub struct SurfaceHit {
 /// [`SurfaceHit::face`] of a hit on an analytic shape.
 pub const NO_FACE: u32 = u32::MAX;
 
+/// Wall-clock seconds of the stages of [`Body::from_mesh_timed`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodySetupSeconds {
+    /// Volume, centre of mass and bounding radius.
+    pub mass_properties: f64,
+    /// The BVH (binary and wide trees).
+    pub bvh: f64,
+}
+
 /// A body ready to be traced: its shape, centre of mass and size.
 pub struct Body {
     /// The geometry.
@@ -64,9 +75,18 @@ pub struct Body {
 impl Body {
     /// A body from a mesh. `smooth` interpolates vertex normals for shading.
     pub fn from_mesh(mesh: TriMesh, smooth: bool) -> Body {
+        Self::from_mesh_timed(mesh, smooth).0
+    }
+
+    /// [`Body::from_mesh`], with the seconds its stages took (wall clock).
+    pub fn from_mesh_timed(mesh: TriMesh, smooth: bool) -> (Body, BodySetupSeconds) {
+        let start = Instant::now();
         let props = mesh.mass_properties();
         let bounding_radius = mesh.max_distance_from(props.centroid);
+        let mass_properties = start.elapsed().as_secs_f64();
+        let start = Instant::now();
         let bvh = MeshBvh::build(&mesh);
+        let bvh_seconds = start.elapsed().as_secs_f64();
         let face_normals = (0..mesh.faces.len())
             .map(|i| to_f32(mesh.face_normal(i)))
             .collect();
@@ -76,7 +96,7 @@ impl Body {
             .vertices
             .iter()
             .fold(0.0f64, |m, v| m.max(v.abs().max_element()));
-        Body {
+        let body = Body {
             shape: Shape::Mesh {
                 mesh,
                 bvh,
@@ -89,7 +109,12 @@ impl Body {
             // A hit point rebuilt from barycentrics is good to a few f32 ulps of the coordinates'
             // magnitude (~1e-7 relative): offset well above that, far below any surface detail.
             ray_epsilon: (extent * 1e-5).max(bounding_radius * 1e-6) as f32,
-        }
+        };
+        let seconds = BodySetupSeconds {
+            mass_properties,
+            bvh: bvh_seconds,
+        };
+        (body, seconds)
     }
 
     /// An analytic ellipsoid (a sphere when all radii are equal).

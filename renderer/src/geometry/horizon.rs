@@ -25,6 +25,8 @@
 //! whatever the map misses: it only decides where the samples go.
 
 use std::f32::consts::{PI, TAU};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::time::Instant;
 
 use glam::{Vec2, Vec3A};
 use rayon::prelude::*;
@@ -46,83 +48,180 @@ pub const PROBE_ELEVATIONS_DEG: [f32; 5] = [3.0, 8.0, 16.0, 28.0, 45.0];
 /// elevation (70° above the highest).
 const BOUND_ELEVATIONS_DEG: [f32; 5] = [8.0, 16.0, 28.0, 45.0, 70.0];
 
-/// The horizon region of every face of a mesh body.
-#[derive(Clone, Debug, PartialEq)]
+/// The horizon region of every face of a mesh body, each probed on first use.
+///
+/// An entry is a pure function of the geometry, so it does not matter which thread probes it
+/// first, or whether two probe it at once (both store the same value): the map, and the image,
+/// are the same on any number of threads. A render reads only the entries of the faces its
+/// camera rays meet (the strategy serves the first bounce), a fraction of a large model's.
+///
+/// An entry takes 4 bytes: a bin's bound is one of the six levels `0` and
+/// [`BOUND_ELEVATIONS_DEG`], 3 bits, and eight bins fit a `u32` with a flag for "probed".
+#[derive(Debug)]
 pub struct HorizonMap {
-    /// Per face and bin, `sin² e_b` (0: nothing of the body found above the horizon there).
-    sin2_elevation: Vec<[f32; AZIMUTH_BINS]>,
-    /// Per face, `Σ_b sin² e_b` (0: the face has no region).
-    total: Vec<f32>,
+    /// Per face, 0 until probed, then [`PROBED`] with 3 bits per bin: 0 when nothing of the
+    /// body was found above the horizon there, `k + 1` for the bound `BOUND_ELEVATIONS_DEG[k]`.
+    entries: Vec<AtomicU32>,
+    /// Per face, the face whose entry it uses, when faces are grouped by cell
+    /// ([`HorizonMap::lazy_grouped`]); empty when every face has its own.
+    representative: Vec<u32>,
+    /// The side of the grouping cells (0: not grouped).
+    cell: f64,
     /// [`HorizonMap::fingerprint_of`] the geometry it was built for.
     fingerprint: u64,
+    /// The constants the probes use (computed once, the same expressions for every entry).
+    probe: ProbeTables,
+    /// Nanoseconds spent probing, summed over threads.
+    probe_nanos: AtomicU64,
+}
+
+/// The flag of a probed entry of [`HorizonMap::entries`].
+const PROBED: u32 = 1 << 31;
+
+/// Bits per bin in an entry.
+const LEVEL_BITS: u32 = 3;
+
+/// Directions and bounds of the probes, shared by all entries.
+#[derive(Clone, Debug)]
+struct ProbeTables {
+    /// `(cos e, sin e)` of [`PROBE_ELEVATIONS_DEG`].
+    elevations: [(f32, f32); PROBE_ELEVATIONS_DEG.len()],
+    /// `sin² e_b` of each level: 0, then [`BOUND_ELEVATIONS_DEG`].
+    level_sin2: [f32; BOUND_ELEVATIONS_DEG.len() + 1],
+    /// `(cos φ, sin φ)` of each bin's central azimuth.
+    azimuths: [(f32, f32); AZIMUTH_BINS],
+}
+
+impl ProbeTables {
+    fn new() -> ProbeTables {
+        let mut level_sin2 = [0.0f32; BOUND_ELEVATIONS_DEG.len() + 1];
+        for (level, e) in level_sin2[1..].iter_mut().zip(BOUND_ELEVATIONS_DEG) {
+            *level = e.to_radians().sin().powi(2);
+        }
+        ProbeTables {
+            elevations: PROBE_ELEVATIONS_DEG.map(|e| (e.to_radians().cos(), e.to_radians().sin())),
+            level_sin2,
+            azimuths: std::array::from_fn(|b| {
+                let phi = TAU * (b as f32 + 0.5) / AZIMUTH_BINS as f32;
+                (phi.cos(), phi.sin())
+            }),
+        }
+    }
 }
 
 /// One face's region, as the sampler reads it.
 #[derive(Clone, Copy, Debug)]
-pub struct HorizonRegion<'a> {
-    sin2_elevation: &'a [f32; AZIMUTH_BINS],
+pub struct HorizonRegion {
+    sin2_elevation: [f32; AZIMUTH_BINS],
     total: f32,
 }
 
 impl HorizonMap {
-    /// Probes every face of `mesh` (the mesh of `body`, whose BVH answers the rays), faces in
-    /// parallel: each face's entry is a pure function of the geometry, so the map does not depend
-    /// on the number of threads.
-    pub fn build(body: &Body, mesh: &TriMesh) -> HorizonMap {
-        let probes: Vec<(f32, f32)> = PROBE_ELEVATIONS_DEG
-            .iter()
-            .map(|e| (e.to_radians().cos(), e.to_radians().sin()))
-            .collect();
-        let bounds: Vec<f32> = BOUND_ELEVATIONS_DEG
-            .iter()
-            .map(|e| e.to_radians().sin().powi(2))
-            .collect();
-        let azimuths: Vec<(f32, f32)> = (0..AZIMUTH_BINS)
-            .map(|b| {
-                let phi = TAU * (b as f32 + 0.5) / AZIMUTH_BINS as f32;
-                (phi.cos(), phi.sin())
-            })
-            .collect();
-        let level = SimdLevel::selected();
-        let sin2_elevation: Vec<[f32; AZIMUTH_BINS]> = (0..mesh.faces.len())
-            .into_par_iter()
-            .map(|face| {
-                let [a, b, c] = mesh.triangle(face).map(to_f32);
-                let normal = to_f32(mesh.face_normal(face));
-                let frame = Frame::new(normal);
-                let origin = (a + b + c) / 3.0 + body.ray_epsilon * normal;
-                // The bins' probes at one elevation go as one packet (a fan from one origin);
-                // a bin climbs while its probes hit.
-                let mut bins = [0.0f32; AZIMUTH_BINS];
-                let mut climbing: u32 = (1 << AZIMUTH_BINS) - 1;
-                for (k, &(cos_e, sin_e)) in probes.iter().enumerate() {
-                    let mut packet = RayPacket::new();
-                    for (bin, &(cos_phi, sin_phi)) in azimuths.iter().enumerate() {
-                        if climbing >> bin & 1 == 1 {
-                            let local = Vec3A::new(cos_e * cos_phi, cos_e * sin_phi, sin_e);
-                            let dir = frame.to_world(local).normalize();
-                            packet.set(bin, origin, dir, 0.0, f32::INFINITY);
-                        }
-                    }
-                    climbing &= !body.unoccluded_packet(level, &packet);
-                    for (bin, value) in bins.iter_mut().enumerate() {
-                        if climbing >> bin & 1 == 1 {
-                            *value = bounds[k];
-                        }
-                    }
-                    if climbing == 0 {
-                        break;
-                    }
-                }
-                bins
-            })
-            .collect();
-        let total = sin2_elevation.iter().map(|b| b.iter().sum()).collect();
+    /// A map of `mesh` (the mesh of `body`, whose BVH answers the probes) with no face probed
+    /// yet: entries are probed as [`HorizonMap::region`] asks for them.
+    pub fn lazy(body: &Body, mesh: &TriMesh) -> HorizonMap {
         HorizonMap {
-            sin2_elevation,
-            total,
+            entries: (0..mesh.faces.len()).map(|_| AtomicU32::new(0)).collect(),
+            representative: Vec::new(),
+            cell: 0.0,
             fingerprint: Self::fingerprint_of(body, mesh),
+            probe: ProbeTables::new(),
+            probe_nanos: AtomicU64::new(0),
         }
+    }
+
+    /// As [`HorizonMap::lazy`], but faces share entries: those whose centroids fall in one
+    /// cube of side `cell` (a grid from the origin) and whose normals lean the same way
+    /// (the same largest component, with its sign) use the entry of the lowest-numbered of
+    /// them, probed from that face and read in each face's own frame. For models whose faces
+    /// are smaller than a pixel's footprint, the map's resolution then follows the image's
+    /// rather than the model's (`World::horizon` chooses the cell). The groups are a function
+    /// of the geometry and `cell` alone. `cell ≤ 0` (or not finite) groups nothing.
+    pub fn lazy_grouped(body: &Body, mesh: &TriMesh, cell: f64) -> HorizonMap {
+        let mut map = Self::lazy(body, mesh);
+        if !(cell.is_finite() && cell > 0.0) {
+            return map;
+        }
+        let key = |face: usize| {
+            let [a, b, c] = mesh.triangle(face);
+            let centroid = (a + b + c) / 3.0;
+            let cell_of =
+                |x: f64| (x / cell).floor().clamp(i32::MIN as f64, i32::MAX as f64) as i32;
+            let n = mesh.face_normal(face);
+            let axis = n.abs().max_position();
+            let lean = 2 * axis as u8 + u8::from(n[axis] < 0.0);
+            (
+                [
+                    cell_of(centroid.x),
+                    cell_of(centroid.y),
+                    cell_of(centroid.z),
+                ],
+                lean,
+                face as u32,
+            )
+        };
+        let mut keys: Vec<([i32; 3], u8, u32)> =
+            (0..mesh.faces.len()).into_par_iter().map(key).collect();
+        keys.par_sort_unstable();
+        let mut representative = vec![0u32; mesh.faces.len()];
+        for group in keys.chunk_by(|a, b| (a.0, a.1) == (b.0, b.1)) {
+            // Sorted by face within a group: the first is the lowest-numbered.
+            let first = group[0].2;
+            for &(_, _, face) in group {
+                representative[face as usize] = first;
+            }
+        }
+        map.representative = representative;
+        map.cell = cell;
+        map
+    }
+
+    /// A map with every face probed, faces in parallel (the entries [`HorizonMap::lazy`]
+    /// probes one by one, bit for bit).
+    pub fn build(body: &Body, mesh: &TriMesh) -> HorizonMap {
+        let map = Self::lazy(body, mesh);
+        let level = SimdLevel::selected();
+        map.entries
+            .par_iter()
+            .enumerate()
+            .for_each(|(face, entry)| {
+                entry.store(map.probe_face(level, body, mesh, face), Ordering::Relaxed);
+            });
+        map
+    }
+
+    /// Casts face `face`'s probes and packs its entry (with [`PROBED`] set).
+    fn probe_face(&self, level: SimdLevel, body: &Body, mesh: &TriMesh, face: usize) -> u32 {
+        let [a, b, c] = mesh.triangle(face).map(to_f32);
+        let normal = to_f32(mesh.face_normal(face));
+        let frame = Frame::new(normal);
+        let origin = (a + b + c) / 3.0 + body.ray_epsilon * normal;
+        // The bins' probes at one elevation go as one packet (a fan from one origin); a bin
+        // climbs while its probes hit.
+        let mut levels = [0u32; AZIMUTH_BINS];
+        let mut climbing: u32 = (1 << AZIMUTH_BINS) - 1;
+        for (k, &(cos_e, sin_e)) in self.probe.elevations.iter().enumerate() {
+            let mut packet = RayPacket::new();
+            for (bin, &(cos_phi, sin_phi)) in self.probe.azimuths.iter().enumerate() {
+                if climbing >> bin & 1 == 1 {
+                    let local = Vec3A::new(cos_e * cos_phi, cos_e * sin_phi, sin_e);
+                    let dir = frame.to_world(local).normalize();
+                    packet.set(bin, origin, dir, 0.0, f32::INFINITY);
+                }
+            }
+            climbing &= !body.unoccluded_packet(level, &packet);
+            for (bin, value) in levels.iter_mut().enumerate() {
+                if climbing >> bin & 1 == 1 {
+                    *value = k as u32 + 1;
+                }
+            }
+            if climbing == 0 {
+                break;
+            }
+        }
+        levels.iter().enumerate().fold(PROBED, |entry, (bin, &l)| {
+            entry | l << (LEVEL_BITS * bin as u32)
+        })
     }
 
     /// A fingerprint of everything the map is a function of: the mesh's vertices and faces
@@ -147,28 +246,107 @@ impl HorizonMap {
         self.fingerprint
     }
 
-    /// Face `face`'s region, `None` when its probes found nothing above the horizon.
+    /// The side of the cells faces are grouped by ([`HorizonMap::lazy_grouped`]); 0 when every
+    /// face has its own entry.
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    /// Seconds spent probing entries on first use ([`HorizonMap::region`]), summed over the
+    /// threads that probed (CPU time, not wall clock).
+    pub fn probe_seconds(&self) -> f64 {
+        self.probe_nanos.load(Ordering::Relaxed) as f64 * 1e-9
+    }
+
+    /// The number of faces the map covers.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether the map covers no face.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The number of entries probed so far (faces probed for themselves or for their group).
+    pub fn probed(&self) -> usize {
+        self.entries
+            .iter()
+            .filter(|e| e.load(Ordering::Relaxed) != 0)
+            .count()
+    }
+
+    /// Face `face`'s region, `None` when its probes found nothing above the horizon (or there
+    /// is no such face). The face is probed on the first call, in `body` and `mesh`: the
+    /// geometry the map was made for (the same [`HorizonMap::fingerprint_of`]).
     #[inline]
-    pub fn region(&self, face: u32) -> Option<HorizonRegion<'_>> {
-        let total = *self.total.get(face as usize)?;
-        (total > 0.0).then(|| HorizonRegion {
-            sin2_elevation: &self.sin2_elevation[face as usize],
+    pub fn region(&self, body: &Body, mesh: &TriMesh, face: u32) -> Option<HorizonRegion> {
+        let face = match self.representative.get(face as usize) {
+            Some(&first) => first,
+            None => face,
+        };
+        let slot = self.entries.get(face as usize)?;
+        let mut entry = slot.load(Ordering::Relaxed);
+        if entry == 0 {
+            let start = Instant::now();
+            entry = self.probe_face(SimdLevel::selected(), body, mesh, face as usize);
+            slot.store(entry, Ordering::Relaxed);
+            let nanos = start.elapsed().as_nanos() as u64;
+            self.probe_nanos.fetch_add(nanos, Ordering::Relaxed);
+        }
+        self.decode(entry)
+    }
+
+    /// The region of an entry already probed, `None` for an empty one or one not probed.
+    #[inline]
+    fn decode(&self, entry: u32) -> Option<HorizonRegion> {
+        if entry & !PROBED == 0 {
+            return None;
+        }
+        let mask = (1 << LEVEL_BITS) - 1;
+        let sin2_elevation: [f32; AZIMUTH_BINS] = std::array::from_fn(|bin| {
+            self.probe.level_sin2[(entry >> (LEVEL_BITS * bin as u32) & mask) as usize]
+        });
+        let total = sin2_elevation.iter().sum();
+        Some(HorizonRegion {
+            sin2_elevation,
             total,
         })
     }
 
-    /// The mean share `M` of the cosine-weighted hemisphere the faces' regions cover.
+    /// The mean share `M` of the cosine-weighted hemisphere the faces' regions cover, over the
+    /// faces probed so far (every face of a [`HorizonMap::build`] map); 0 when none is.
     pub fn mean_measure(&self) -> f64 {
-        let n = self.total.len().max(1) as f64;
-        self.total
-            .iter()
-            .map(|&t| t as f64 / AZIMUTH_BINS as f64)
-            .sum::<f64>()
-            / n
+        let (mut sum, mut n) = (0.0f64, 0usize);
+        for e in &self.entries {
+            let e = e.load(Ordering::Relaxed);
+            if e != 0 {
+                n += 1;
+                sum += self.decode(e).map_or(0.0, |r| r.total as f64) / AZIMUTH_BINS as f64;
+            }
+        }
+        sum / n.max(1) as f64
     }
 }
 
-impl HorizonRegion<'_> {
+impl Clone for HorizonMap {
+    fn clone(&self) -> HorizonMap {
+        HorizonMap {
+            entries: self
+                .entries
+                .iter()
+                .map(|e| AtomicU32::new(e.load(Ordering::Relaxed)))
+                .collect(),
+            representative: self.representative.clone(),
+            cell: self.cell,
+            fingerprint: self.fingerprint,
+            probe: self.probe.clone(),
+            probe_nanos: AtomicU64::new(self.probe_nanos.load(Ordering::Relaxed)),
+        }
+    }
+}
+
+impl HorizonRegion {
     /// A direction in the region (face's geometric frame, `z > 0`) from `u ∈ [0, 1)²`.
     #[inline]
     pub fn sample(&self, u: Vec2) -> Vec3A {
@@ -283,7 +461,7 @@ mod tests {
         bins[7] = 0.8;
         let (s2, total) = region(bins);
         let r = HorizonRegion {
-            sin2_elevation: &s2[0],
+            sin2_elevation: s2[0],
             total,
         };
         // E[g/p] over the strategy's samples is ∫ g over the region: with g = cos θ/π the
@@ -314,7 +492,7 @@ mod tests {
         let sphere = TriMesh::icosphere(1.0, DVec3::ZERO, 3);
         let body = Body::from_mesh(sphere.clone(), false);
         let map = HorizonMap::build(&body, &sphere);
-        assert!((0..sphere.faces.len() as u32).all(|f| map.region(f).is_none()));
+        assert!((0..sphere.faces.len() as u32).all(|f| map.region(&body, &sphere, f).is_none()));
         assert_eq!(map.mean_measure(), 0.0);
 
         // The Itokawa analog's neck and craters rise over some faces' horizons.
@@ -323,8 +501,61 @@ mod tests {
             .mesh(1);
         let body = Body::from_mesh(mesh.clone(), false);
         let map = HorizonMap::build(&body, &mesh);
-        assert!((0..mesh.faces.len() as u32).any(|f| map.region(f).is_some()));
+        assert!((0..mesh.faces.len() as u32).any(|f| map.region(&body, &mesh, f).is_some()));
         assert!(map.mean_measure() > 0.0 && map.mean_measure() < 0.5);
+    }
+
+    #[test]
+    fn lazy_entries_are_the_built_ones_in_any_order_and_on_any_thread() {
+        let mesh = crate::geometry::analogs::find("itokawa")
+            .expect("the Itokawa analog exists")
+            .mesh(1);
+        let body = Body::from_mesh(mesh.clone(), false);
+        let built = HorizonMap::build(&body, &mesh);
+        assert_eq!(built.probed(), mesh.faces.len());
+        let lazy = HorizonMap::lazy(&body, &mesh);
+        assert_eq!((lazy.probed(), lazy.len()), (0, mesh.faces.len()));
+        // Every third face, from the last backwards, from many threads at once (some faces
+        // asked for by two threads), then all of them: each entry as the built map's.
+        let n = mesh.faces.len() as u32;
+        let touched: Vec<u32> = (0..n).rev().step_by(3).collect();
+        touched.par_iter().chain(touched.par_iter()).for_each(|&f| {
+            lazy.region(&body, &mesh, f);
+        });
+        assert_eq!(lazy.probed(), touched.len());
+        for f in (0..n).rev() {
+            let (a, b) = (lazy.region(&body, &mesh, f), built.region(&body, &mesh, f));
+            assert_eq!(a.is_some(), b.is_some(), "face {f}");
+            if let (Some(a), Some(b)) = (a, b) {
+                assert_eq!(
+                    a.sin2_elevation.map(f32::to_bits),
+                    b.sin2_elevation.map(f32::to_bits)
+                );
+                assert_eq!(a.total.to_bits(), b.total.to_bits(), "face {f}");
+            }
+        }
+        assert_eq!(lazy.probed(), mesh.faces.len());
+        assert_eq!(lazy.mean_measure(), built.mean_measure());
+        // The bounds are the sin² of the bound elevations, and a bin's bound rises with the
+        // probes that hit: some faces reach the highest.
+        let levels: Vec<f32> = BOUND_ELEVATIONS_DEG
+            .iter()
+            .map(|e| e.to_radians().sin().powi(2))
+            .collect();
+        let mut highest = false;
+        for f in 0..n {
+            if let Some(r) = built.region(&body, &mesh, f) {
+                assert!(
+                    r.sin2_elevation
+                        .iter()
+                        .all(|s| *s == 0.0 || levels.contains(s))
+                );
+                highest |= r.sin2_elevation.contains(&levels[4]);
+            }
+        }
+        assert!(highest);
+        // A face past the end has no region, and probes nothing.
+        assert!(lazy.region(&body, &mesh, n).is_none());
     }
 
     #[test]

@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use glam::{DMat3, DVec3};
+use rayon::prelude::*;
 
 use crate::error::{RenderError, Result};
 
@@ -136,19 +137,33 @@ impl TriMesh {
         Ok((mesh, report))
     }
 
-    /// Counts boundary and non-manifold edges.
+    /// Counts boundary and non-manifold edges: the faces' edges, as unordered vertex pairs,
+    /// sorted in parallel and counted by runs (a hash map of every edge took seconds on
+    /// million-face models).
     pub fn edge_report(&self) -> MeshReport {
-        let mut uses: HashMap<(u32, u32), u32> = HashMap::with_capacity(self.faces.len() * 3 / 2);
-        for f in &self.faces {
-            for k in 0..3 {
-                let (a, b) = (f[k], f[(k + 1) % 3]);
-                *uses.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        let mut edges: Vec<u64> = self
+            .faces
+            .par_iter()
+            .flat_map_iter(|f| {
+                (0..3).map(move |k| {
+                    let (a, b) = (f[k], f[(k + 1) % 3]);
+                    (u64::from(a.min(b)) << 32) | u64::from(a.max(b))
+                })
+            })
+            .collect();
+        edges.par_sort_unstable();
+        let (mut boundary_edges, mut non_manifold_edges) = (0, 0);
+        for run in edges.chunk_by(|a, b| a == b) {
+            match run.len() {
+                1 => boundary_edges += 1,
+                2 => {}
+                _ => non_manifold_edges += 1,
             }
         }
         MeshReport {
             degenerate_faces_dropped: 0,
-            boundary_edges: uses.values().filter(|&&c| c == 1).count(),
-            non_manifold_edges: uses.values().filter(|&&c| c > 2).count(),
+            boundary_edges,
+            non_manifold_edges,
         }
     }
 
