@@ -31,6 +31,13 @@ pub struct Sun {
     pub azimuth_deg: f64,
 }
 
+/// The fewest faces a model needs for its horizon entries to be shared by cells of faces
+/// ([`World::horizon_cell`]). Below it a face's entry is its own whatever the image's scale:
+/// probing every face the camera sees then costs at most a few seconds (about 20 µs per face
+/// on one core), and images of such models (the study's have up to 10⁵ faces) are those of a
+/// full per-face map, bit for bit.
+pub const GROUPED_HORIZON_MIN_FACES: usize = 1 << 20;
+
 /// Wall-clock seconds of a world's stages before any ray is traced (`None`: not done here,
 /// e.g. a mesh handed in already loaded, or an analytic body).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -322,13 +329,16 @@ impl World {
 
     /// The side of the cells whose faces share a horizon entry
     /// ([`HorizonMap::lazy_grouped`]), 0 for an entry per face. Faces are grouped when the
-    /// mean face is no larger than a pixel's footprint at the body's nearest point (distance
-    /// to the centre of mass less the bounding radius, over the focal length in pixels), in
-    /// cells of two footprints: there, one probe per face would cost more than the image can
-    /// show, and a model's faces larger than that keep entries of their own. A function of the
-    /// geometry and the camera alone.
+    /// model has at least [`GROUPED_HORIZON_MIN_FACES`] faces and the mean face is no larger
+    /// than a pixel's footprint at the body's nearest point (distance to the centre of mass
+    /// less the bounding radius, over the focal length in pixels), in cells of two
+    /// footprints: there, one probe per face would cost more than the image can show. A
+    /// function of the geometry and the camera alone.
     pub fn horizon_cell(&self, mesh: &TriMesh) -> f64 {
-        let faces = mesh.faces.len().max(1) as f64;
+        if mesh.faces.len() < GROUPED_HORIZON_MIN_FACES {
+            return 0.0;
+        }
+        let faces = mesh.faces.len() as f64;
         let mean_face_area = mesh.area() / faces;
         let nearest = (self.camera.position.distance(self.body.center_of_mass)
             - self.body.bounding_radius)

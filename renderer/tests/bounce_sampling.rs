@@ -128,10 +128,14 @@ fn horizon_world(analog: &str, camera: DVec3, phase_deg: f64) -> World {
 #[test]
 fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image() {
     // The map of one view serves another view of the same body at another phase ...
+    // (entries probed by the first render are taken as they are, the rest probed on use).
     let first = horizon_world("itokawa", DVec3::new(0.2, -3.4, 0.6), 30.0);
+    render(&first, 16, Layers::default(), &|_| {});
     let map = first
         .shared_horizon()
         .expect("a mesh with bounces has a map");
+    let probed_by_first = map.probed();
+    assert!(probed_by_first > 0 && probed_by_first < map.len());
     let fresh = horizon_world("itokawa", DVec3::new(3.4, 0.3, -0.5), 60.0);
     let reusing = horizon_world("itokawa", DVec3::new(3.4, 0.3, -0.5), 60.0);
     assert!(reusing.reuse_horizon(map.clone()));
@@ -140,7 +144,6 @@ fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image()
         &map
     ));
     // ... and the image is the one a fresh build gives, bit for bit.
-    assert_eq!(fresh.horizon(), reusing.horizon());
     let a = render(&fresh, 16, Layers::default(), &|_| {});
     let b = render(&reusing, 16, Layers::default(), &|_| {});
     assert!(
@@ -149,11 +152,25 @@ fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image()
             .zip(&b.radiance)
             .all(|(x, y)| x.to_bits() == y.to_bits())
     );
+    assert!(
+        map.probed() > probed_by_first,
+        "the second view probed faces of its own"
+    );
+    let ((fresh_map, mesh), (reused_map, _)) =
+        (fresh.horizon().unwrap(), reusing.horizon().unwrap());
+    assert_eq!(fresh_map.fingerprint(), reused_map.fingerprint());
+    for face in 0..mesh.faces.len() as u32 {
+        assert_eq!(
+            fresh_map.region(&fresh.body, mesh, face),
+            reused_map.region(&reusing.body, mesh, face),
+            "face {face}"
+        );
+    }
     // Another body's map is refused (it would aim bounces at the wrong horizons), and so is
     // a second map once the world has one.
     let other = horizon_world("eros", DVec3::new(0.0, -120.0, 0.0), 30.0);
     assert!(!other.reuse_horizon(map.clone()));
-    assert_ne!(other.horizon().unwrap().fingerprint(), map.fingerprint());
+    assert_ne!(other.horizon().unwrap().0.fingerprint(), map.fingerprint());
     assert!(!fresh.reuse_horizon(map.clone()));
     // A world that draws no bounces toward horizons takes none.
     let spec = SceneSpec::default()

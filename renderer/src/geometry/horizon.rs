@@ -110,7 +110,7 @@ impl ProbeTables {
 }
 
 /// One face's region, as the sampler reads it.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HorizonRegion {
     sin2_elevation: [f32; AZIMUTH_BINS],
     total: f32,
@@ -258,6 +258,15 @@ impl HorizonMap {
         self.probe_nanos.load(Ordering::Relaxed) as f64 * 1e-9
     }
 
+    /// The face whose probes give face `face`'s entry: itself, or the first face of its cell
+    /// ([`HorizonMap::lazy_grouped`]).
+    pub fn entry_face(&self, face: u32) -> u32 {
+        self.representative
+            .get(face as usize)
+            .copied()
+            .unwrap_or(face)
+    }
+
     /// The number of faces the map covers.
     pub fn len(&self) -> usize {
         self.entries.len()
@@ -281,10 +290,7 @@ impl HorizonMap {
     /// geometry the map was made for (the same [`HorizonMap::fingerprint_of`]).
     #[inline]
     pub fn region(&self, body: &Body, mesh: &TriMesh, face: u32) -> Option<HorizonRegion> {
-        let face = match self.representative.get(face as usize) {
-            Some(&first) => first,
-            None => face,
-        };
+        let face = self.entry_face(face);
         let slot = self.entries.get(face as usize)?;
         let mut entry = slot.load(Ordering::Relaxed);
         if entry == 0 {
@@ -556,6 +562,70 @@ mod tests {
         assert!(highest);
         // A face past the end has no region, and probes nothing.
         assert!(lazy.region(&body, &mesh, n).is_none());
+    }
+
+    #[test]
+    fn grouped_faces_share_the_entry_of_their_cells_first_face() {
+        let mesh = crate::geometry::analogs::find("itokawa")
+            .expect("the Itokawa analog exists")
+            .mesh(1);
+        let body = Body::from_mesh(mesh.clone(), false);
+        let per_face = HorizonMap::lazy(&body, &mesh);
+        let n = mesh.faces.len() as u32;
+        assert!((0..n).all(|f| per_face.entry_face(f) == f));
+        assert_eq!(HorizonMap::lazy_grouped(&body, &mesh, 0.0).cell(), 0.0);
+        // Cells of about three mean edges: a handful of faces each.
+        let edge = (2.0 * mesh.area() / n as f64).sqrt();
+        let cell = 3.0 * edge;
+        let grouped = HorizonMap::lazy_grouped(&body, &mesh, cell);
+        assert_eq!(grouped.cell(), cell);
+        let cell_of = |f: u32| {
+            let [a, b, c] = mesh.triangle(f as usize);
+            ((a + b + c) / 3.0 / cell).floor()
+        };
+        let lean = |f: u32| {
+            let n = mesh.face_normal(f as usize);
+            let axis = n.abs().max_position();
+            (axis, n[axis] < 0.0)
+        };
+        let mut firsts = std::collections::HashSet::new();
+        for f in 0..n {
+            let first = grouped.entry_face(f);
+            assert!(first <= f);
+            assert_eq!(cell_of(first), cell_of(f), "face {f}");
+            assert_eq!(lean(first), lean(f), "face {f}");
+            assert_eq!(grouped.entry_face(first), first);
+            firsts.insert(first);
+        }
+        assert!(
+            firsts.len() * 2 < n as usize,
+            "{} groups of {n} faces",
+            firsts.len()
+        );
+        // The same groups built again, and each face's region its first face's own, probed
+        // from two threads in opposite orders.
+        let again = HorizonMap::lazy_grouped(&body, &mesh, cell);
+        assert!((0..n).all(|f| again.entry_face(f) == grouped.entry_face(f)));
+        rayon::join(
+            || {
+                (0..n).for_each(|f| {
+                    grouped.region(&body, &mesh, f);
+                })
+            },
+            || {
+                (0..n).rev().for_each(|f| {
+                    grouped.region(&body, &mesh, f);
+                })
+            },
+        );
+        assert_eq!(grouped.probed(), firsts.len());
+        for f in 0..n {
+            assert_eq!(
+                grouped.region(&body, &mesh, f),
+                per_face.region(&body, &mesh, grouped.entry_face(f)),
+                "face {f}"
+            );
+        }
     }
 
     #[test]
