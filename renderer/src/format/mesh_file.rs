@@ -56,8 +56,108 @@ pub fn read_mesh(path: &Path) -> Result<(TriMesh, MeshReport)> {
         return Err(RenderError::mesh(path, "mesh file not found"));
     }
     let format = format_of(path)?;
+    check_memory(path, format)?;
     let bytes = std::fs::read(path).map_err(|e| RenderError::io(path, e))?;
     parse_mesh(&bytes, format, path)
+}
+
+/// Peak bytes of memory a render takes per face of its model: the mesh (vertices and
+/// indices, 24 B), the face normals (16 B), the BVH with its triangles and the builder's
+/// scratch (about 200 B), the horizon map (4 B, 8 B with its face groups, 24 B while they are
+/// sorted) and the image's share. Measured: 1.46 GB of resident memory at 5.2 M faces (a
+/// 131 MB binary PLY, 1024² pixels), 278 B per face, rounded up.
+pub const PEAK_BYTES_PER_FACE: u64 = 300;
+
+/// Bytes of text per face of a text mesh file, at the fewest: an OBJ of 5.2 M faces written
+/// with nine decimals takes 40 B per face (a vertex line per two faces, a face line), and
+/// files with fewer digits about 30. A text file's face count is estimated from its size.
+pub const MIN_TEXT_BYTES_PER_FACE: u64 = 25;
+
+/// What a model's render is estimated to need before its file is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FootprintEstimate {
+    /// Faces: declared by a PLY header, else estimated from the file's size.
+    pub faces: u64,
+    /// Whether `faces` is the header's count (else the size's estimate).
+    pub declared: bool,
+    /// Bytes at the peak: the file read whole, and [`PEAK_BYTES_PER_FACE`] per face.
+    pub bytes: u64,
+}
+
+/// The estimated footprint of rendering the model at `path`, from its PLY header or its size.
+pub fn estimate_footprint(path: &Path, format: MeshFormat) -> Result<FootprintEstimate> {
+    let size = std::fs::metadata(path)
+        .map_err(|e| RenderError::io(path, e))?
+        .len();
+    let (faces, declared) = match format {
+        MeshFormat::Ply => {
+            use std::io::Read;
+            let mut head = Vec::new();
+            std::fs::File::open(path)
+                .and_then(|f| {
+                    f.take(super::ply::HEADER_BYTES as u64)
+                        .read_to_end(&mut head)
+                })
+                .map_err(|e| RenderError::io(path, e))?;
+            let (faces, _) = super::ply::declared_counts(&head, path)?;
+            (faces as u64, true)
+        }
+        // ICQ (q ≤ 512) and tables are text: at most a face per MIN_TEXT_BYTES_PER_FACE.
+        MeshFormat::Obj | MeshFormat::Icq | MeshFormat::Table => {
+            (size / MIN_TEXT_BYTES_PER_FACE, false)
+        }
+    };
+    Ok(FootprintEstimate {
+        faces,
+        declared,
+        bytes: size.saturating_add(faces.saturating_mul(PEAK_BYTES_PER_FACE)),
+    })
+}
+
+/// The machine's available memory (`MemAvailable` of `/proc/meminfo`), bytes; `None` where
+/// the kernel does not say.
+pub fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    parse_mem_available(&text)
+}
+
+fn parse_mem_available(meminfo: &str) -> Option<u64> {
+    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let mut words = line.split_ascii_whitespace().skip(1);
+    let kib: u64 = words.next()?.parse().ok()?;
+    (words.next() == Some("kB")).then(|| kib.saturating_mul(1024))
+}
+
+/// Refuses a model whose [`estimate_footprint`] exceeds the machine's available memory,
+/// before anything of it is allocated, with an error naming the file, the estimate and what
+/// is available. Passes where the available memory is not known.
+pub fn check_memory(path: &Path, format: MeshFormat) -> Result<()> {
+    let estimate = estimate_footprint(path, format)?;
+    let Some(available) = available_memory() else {
+        return Ok(());
+    };
+    refuse_over(path, estimate, available)
+}
+
+fn refuse_over(path: &Path, estimate: FootprintEstimate, available: u64) -> Result<()> {
+    if estimate.bytes <= available {
+        return Ok(());
+    }
+    let gb = |b: u64| b as f64 / 1e9;
+    let faces = if estimate.declared {
+        format!("{} faces declared by its header", estimate.faces)
+    } else {
+        format!("about {} faces from its size", estimate.faces)
+    };
+    Err(RenderError::mesh(
+        path,
+        format!(
+            "the model would need about {:.1} GB ({faces}, {PEAK_BYTES_PER_FACE} B each, and the \
+             file) but only {:.1} GB of memory is available (MemAvailable): not loaded",
+            gb(estimate.bytes),
+            gb(available)
+        ),
+    ))
 }
 
 /// The format of `path`, or an error naming the extensions that are read.
@@ -107,6 +207,29 @@ impl TriMesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn available_memory_reads_meminfo_and_an_estimate_over_it_is_refused() {
+        let meminfo = "MemTotal:       24000000 kB\nMemFree:  100 kB\nMemAvailable:   2000000 kB\n";
+        assert_eq!(parse_mem_available(meminfo), Some(2_048_000_000));
+        assert_eq!(parse_mem_available("MemTotal: 1 kB\n"), None);
+        let path = Path::new("big.obj");
+        let estimate = |faces| FootprintEstimate {
+            faces,
+            declared: false,
+            bytes: faces * PEAK_BYTES_PER_FACE,
+        };
+        assert!(refuse_over(path, estimate(1000), 1 << 30).is_ok());
+        let e = refuse_over(path, estimate(10_000_000), 1 << 30)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "big.obj: the model would need about 3.0 GB (about 10000000 faces from its size, \
+             300 B each, and the file) but only 1.1 GB of memory is available (MemAvailable): \
+             not loaded"
+        );
+    }
 
     #[test]
     fn the_extension_chooses_and_the_content_must_agree() {

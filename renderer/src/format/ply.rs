@@ -372,6 +372,23 @@ impl Body<'_> {
     }
 }
 
+/// The `face` and `vertex` counts a PLY header declares (0 for an element it lacks), from the
+/// file's first bytes (at least its header): what the mesh will take before any row is read.
+pub fn declared_counts(head: &[u8], origin: &Path) -> Result<(usize, usize)> {
+    let header = parse_header(head, origin)?;
+    let count = |name: &str| {
+        header
+            .elements
+            .iter()
+            .find(|e| e.name == name)
+            .map_or(0, |e| e.count)
+    };
+    Ok((count("face"), count("vertex")))
+}
+
+/// How many bytes of a PLY file [`declared_counts`] needs at most.
+pub const HEADER_BYTES: usize = MAX_HEADER_BYTES + b"end_header\r\n".len();
+
 /// Parses a PLY file's bytes into a checked mesh (see the module docs); `origin` names the
 /// file in errors.
 pub fn parse(bytes: &[u8], origin: &Path) -> Result<(TriMesh, MeshReport)> {
