@@ -55,8 +55,9 @@ const BOUND_ELEVATIONS_DEG: [f32; 5] = [8.0, 16.0, 28.0, 45.0, 70.0];
 /// are the same on any number of threads. A render reads only the entries of the faces its
 /// camera rays meet (the strategy serves the first bounce), a fraction of a large model's.
 ///
-/// An entry takes 4 bytes: a bin's bound is one of the six levels `0` and
-/// [`BOUND_ELEVATIONS_DEG`], 3 bits, and eight bins fit a `u32` with a flag for "probed".
+/// An entry takes 4 bytes: a bin's bound is one of six levels (0, or the elevation above the
+/// highest probe that hit: 8°, 16°, 28°, 45°, 70°), 3 bits, and eight bins fit a `u32` with a
+/// flag for "probed".
 #[derive(Debug)]
 pub struct HorizonMap {
     /// Per face, 0 until probed, then [`PROBED`] with 3 bits per bin: 0 when nothing of the
