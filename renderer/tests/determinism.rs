@@ -1,7 +1,8 @@
 //! Same seed, same image, whatever the thread count: 1 and 2 threads give byte-identical EXR
 //! and PNG files, for a multi-bounce render of a concave mesh with sensor noise and blur, with
 //! every pixel at the full count, with adaptive sampling, and with interreflection from a
-//! share of the samples, filtered.
+//! share of the samples, filtered. Every scene draws first bounces toward the facets' horizons,
+//! whose entries are probed as paths first meet them, by whichever thread does.
 
 use std::fs;
 use std::path::Path;

@@ -11,7 +11,8 @@
 //! geometric [`Frame`]), an elevation bound `e_b`: rays are cast from the face's centroid at the
 //! bin's central azimuth and the elevations of [`PROBE_ELEVATIONS_DEG`], lowest first, while
 //! they hit the body; `e_b` is the probe elevation above the last hit (0 when the lowest probe
-//! escapes). The face's *region* is `{ω : θ ≥ 90° − e_b(φ)}`, and the strategy draws
+//! escapes). A face is probed the first time a path asks for its region ([`HorizonMap`]). The
+//! face's *region* is `{ω : θ ≥ 90° − e_b(φ)}`, and the strategy draws
 //! cosine-weighted directions in it:
 //!
 //! ```text
