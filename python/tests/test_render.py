@@ -95,7 +95,7 @@ def test_render_equals_render_scene(scene: str, tmp_path: Path) -> None:
         record.pop("render_seconds", None)
     assert set(ours) == set(theirs)
     diff = {k for k in ours if ours[k] != theirs[k]}
-    assert diff <= {"seconds", "render_seconds", "timing", "scene_file"}, diff
+    assert diff <= {"seconds", "render_seconds", "timing", "timings", "scene_file"}, diff
 
 
 def test_same_image_whatever_the_thread_count(sphere_scene: Path) -> None:
