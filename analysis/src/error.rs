@@ -156,11 +156,27 @@ pub enum Refusal {
     /// A search or fit ended on a non-finite answer.
     #[error("fit failed: the search ended on a non-finite answer")]
     FitFailed,
+    /// The method correlates with a shape model and none was given (CbC).
+    #[serde(rename = "no_shape_model")]
+    #[error("no shape model given: CbC needs one (--shape-model)")]
+    NoShapeModel,
+    /// The method renders the body at the image's geometry and it is unknown, or not this
+    /// image's (CbC: no sidecar geometry, a size other than the image's, no reflectance model).
+    #[serde(rename = "no_geometry")]
+    #[error(
+        "the image's geometry is unknown: CbC needs its sidecar (camera, Sun, attitude, BRDF) at the image's size"
+    )]
+    NoGeometry,
+    /// The shape model's template at the a-priori geometry is not wholly inside the frame (or
+    /// the camera is inside the model).
+    #[serde(rename = "template_off_image")]
+    #[error("the shape model's template at the a-priori geometry is not inside the frame")]
+    TemplateOffImage,
 }
 
 impl Refusal {
     /// Every refusal, in declaration order (for tables and tests).
-    pub const ALL: [Refusal; 12] = [
+    pub const ALL: [Refusal; 15] = [
         Self::Blank,
         Self::Saturated,
         Self::TouchesBorder,
@@ -173,6 +189,9 @@ impl Refusal {
         Self::ImplausibleFit,
         Self::NoCorrelation,
         Self::FitFailed,
+        Self::NoShapeModel,
+        Self::NoGeometry,
+        Self::TemplateOffImage,
     ];
 
     /// A short stable snake_case code (`blank`, `saturated`, `border`, ...), for tables; the
@@ -191,6 +210,9 @@ impl Refusal {
             Self::ImplausibleFit => "implausible_fit",
             Self::NoCorrelation => "no_correlation",
             Self::FitFailed => "fit_failed",
+            Self::NoShapeModel => "no_shape_model",
+            Self::NoGeometry => "no_geometry",
+            Self::TemplateOffImage => "template_off_image",
         }
     }
 

@@ -126,6 +126,7 @@ mod tests {
             v: 4.0,
             radius_px: None,
             background: Some(2.5),
+            range: None,
         });
         let r = MethodResult::new("a.png", "cob", &ok, &ctx, Some([0.0, 0.0]), 0.5);
         assert_eq!(r.cee_px, Some(5.0));

@@ -7,8 +7,13 @@ pub use renderer::sidecar::{
     CameraRecord, ModelRecord, SensorRecord, Sidecar, SunRecord, sidecar_path,
 };
 
+use std::path::Path;
+use std::sync::Arc;
+
+use crate::error::Result;
 use crate::lighting::Lighting;
 use crate::methods::Context;
+use crate::methods::cbc::SceneGeometry;
 
 /// The analysis's view of a [`Sidecar`]: its lighting and what the methods may know from it.
 pub trait SidecarExt {
@@ -17,6 +22,9 @@ pub trait SidecarExt {
     /// What the methods may know from this sidecar: the lighting, the focal length
     /// ([`Sidecar::focal_px`]) and the body's radius ([`Sidecar::body_radius`]).
     fn context(&self) -> Context;
+    /// [`context`](SidecarExt::context) and the rendering geometry CbC needs
+    /// ([`SceneGeometry::from_sidecar`]; `path` names the sidecar in its errors).
+    fn context_with_geometry(&self, path: &Path) -> Result<Context>;
 }
 
 impl SidecarExt for Sidecar {
@@ -30,14 +38,20 @@ impl SidecarExt for Sidecar {
             lighting: self.lighting(),
             f_px: self.focal_px(),
             body_radius: self.body_radius(),
+            ..Context::default()
         }
+    }
+
+    fn context_with_geometry(&self, path: &Path) -> Result<Context> {
+        Ok(Context {
+            scene: Some(Arc::new(SceneGeometry::from_sidecar(self, path)?)),
+            ..self.context()
+        })
     }
 }
 
 #[cfg(test)]
 mod tests {
-    use std::path::Path;
-
     use super::*;
 
     #[test]

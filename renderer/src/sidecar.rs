@@ -97,9 +97,19 @@ pub struct ModelRecord {
     pub volume: Option<f64>,
     /// Whether the mesh is closed (analytic bodies are).
     pub closed: Option<bool>,
+    /// The body's attitude: the rotation taking the model's own frame (its mesh coordinates) to
+    /// the world frame, rows of a 3×3 matrix (`world = attitude · model`; the model's origin
+    /// sits at the world origin). The renderer does not rotate bodies, so it writes the
+    /// identity; recorded so that a reader rendering the model again (CbC's template) need not
+    /// assume it. Absent in sidecars written before it was recorded.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attitude: Option<[[f64; 3]; 3]>,
     /// Free-form metadata a harness attaches (for example a shape's coordinates in a study).
     pub metadata: Option<serde_json::Value>,
 }
+
+/// The attitude every render records: the renderer places the model's frame on the world frame.
+pub const IDENTITY_ATTITUDE: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
 /// The sidecar of one rendered image.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -289,6 +299,7 @@ impl Sidecar {
                 triangles: Some(world.body.triangle_count()),
                 volume: Some(world.body.volume),
                 closed: Some(world.mesh_report.as_ref().is_none_or(|r| r.is_closed())),
+                attitude: Some(IDENTITY_ATTITUDE),
                 metadata: None,
             }),
             scene_file: spec.path.display().to_string(),

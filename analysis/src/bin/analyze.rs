@@ -3,8 +3,13 @@
 //! Runs centroiding methods on PNG (8/16-bit), JPEG or EXR images and prints one result per image and
 //! method (docs/conventions.md §6). Each image's sidecar (same stem, `.json`) gives the lighting, the
 //! focal length, the body's size and the true centre; command-line values override it.
+//!
+//! `--methods cbc --shape-model FILE` correlates with a render of the assumed shape model at each
+//! image's recorded geometry (camera, Sun, attitude: the sidecar must record them), with the
+//! a-priori errors and the template's BRDF of the `--cbc-*` options.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result, bail};
@@ -12,7 +17,8 @@ use clap::Parser;
 use rayon::prelude::*;
 
 use analysis::AnalysisError;
-use analysis::methods::{self, DEFAULT_METHODS, Method, Options, REGISTRY};
+use analysis::methods::cbc::{ShapeModel, ShapePrior};
+use analysis::methods::{self, Context, DEFAULT_METHODS, Method, Options, REGISTRY};
 use analysis::overlay::write_overlay;
 use analysis::result::MethodResult;
 use analysis::sidecar::{Sidecar, SidecarExt};
@@ -24,7 +30,8 @@ use analysis::{Lighting, read_image};
     version,
     about = "Estimate a small body's centre in images with CoB, IWC, CLS and EF",
     after_help = "Methods (--list-methods describes them): cob, cob-raw, iwc, iwc-raw, cls, \
-                  cls-bin, ef, ef-algebraic, ef-trim.\n\
+                  cls-bin, ef, ef-algebraic, ef-trim, cob-pc, iwc-pc, cob-pc-ls, iwc-pc-ls, cbc \
+                  (with --shape-model).\n\
                   A method that cannot estimate reports an `error` and its `error_code`, and no \
                   numbers; the exit status is non-zero only when an image or sidecar cannot be read."
 )]
@@ -61,6 +68,25 @@ struct Args {
     /// level they measure from the image (the raw forms cob-raw/iwc-raw ignore it).
     #[arg(long)]
     background: Option<f32>,
+    /// The assumed shape model CbC correlates with (any mesh format the renderer reads: OBJ, PLY,
+    /// ICQ, plate tables), in the frame the sidecar's attitude refers to.
+    #[arg(long, value_name = "FILE")]
+    shape_model: Option<PathBuf>,
+    /// The template's reflectance model as JSON (e.g. '{"model": "lambert", "albedo": 0.2}');
+    /// default: the scene's, from the sidecar.
+    #[arg(long, value_name = "JSON")]
+    cbc_brdf: Option<String>,
+    /// The a-priori range over the recorded one (CbC renders its template there, then searches
+    /// the scale).
+    #[arg(long, default_value_t = 1.0)]
+    cbc_range_scale: f64,
+    /// The a-priori attitude's error in degrees, a rotation about an axis drawn from
+    /// --cbc-attitude-seed.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    cbc_attitude_deg: f64,
+    /// Seed of the attitude error's axis.
+    #[arg(long, default_value_t = 0)]
+    cbc_attitude_seed: u64,
     /// Write each image with the estimates (red) and the true centre (green cross) to DIR.
     #[arg(long, value_name = "DIR")]
     overlay: Option<PathBuf>,
@@ -95,6 +121,7 @@ fn run() -> Result<()> {
         .iter()
         .map(|name| methods::by_name(name.trim(), &options))
         .collect::<Result<_, _>>()?;
+    let shape = shape_prior(&args)?;
     if let Some(dir) = &args.overlay {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create overlay directory {}", dir.display()))?;
@@ -102,7 +129,7 @@ fn run() -> Result<()> {
     let outcomes: Vec<ImageOutcome> = args
         .images
         .par_iter()
-        .map(|path| analyse(path, &methods, &args))
+        .map(|path| analyse(path, &methods, &args, shape.as_ref()))
         .collect();
 
     let results: Vec<&MethodResult> = outcomes.iter().flat_map(|o| &o.results).collect();
@@ -131,7 +158,42 @@ fn run() -> Result<()> {
     Ok(())
 }
 
-fn analyse(path: &Path, methods: &[Box<dyn Method>], args: &Args) -> ImageOutcome {
+/// The assumed shape model and a-priori errors of the `--shape-model` and `--cbc-*` options.
+fn shape_prior(args: &Args) -> Result<Option<Arc<ShapePrior>>> {
+    let Some(path) = &args.shape_model else {
+        return Ok(None);
+    };
+    let model = ShapeModel::load(path)?;
+    let brdf = args
+        .cbc_brdf
+        .as_deref()
+        .map(|text| {
+            serde_json::from_str(text)
+                .with_context(|| format!("--cbc-brdf {text:?} is not a reflectance model"))
+        })
+        .transpose()?;
+    let prior = ShapePrior {
+        brdf,
+        range_scale: args.cbc_range_scale,
+        attitude_error_deg: args.cbc_attitude_deg,
+        attitude_seed: args.cbc_attitude_seed,
+        ..ShapePrior::new(Arc::new(model))
+    };
+    prior.check()?;
+    Ok(Some(Arc::new(prior)))
+}
+
+/// Whether `method` renders the body at the image's geometry (and so needs it).
+fn needs_geometry(method: &dyn Method) -> bool {
+    methods::uses_shape_model(method.name())
+}
+
+fn analyse(
+    path: &Path,
+    methods: &[Box<dyn Method>],
+    args: &Args,
+    shape: Option<&Arc<ShapePrior>>,
+) -> ImageOutcome {
     let name = path.display().to_string();
     let failure = |error: AnalysisError| ImageOutcome {
         results: methods
@@ -144,19 +206,48 @@ fn analyse(path: &Path, methods: &[Box<dyn Method>], args: &Args) -> ImageOutcom
         Ok(img) => img,
         Err(e) => return failure(e.into()),
     };
-    let sidecar = match Sidecar::beside(path) {
-        Ok(s) => s.unwrap_or_default(),
+    let beside = match Sidecar::beside(path) {
+        Ok(s) => s,
         Err(e) => return failure(e.into()),
     };
+    let found = beside.is_some();
+    let sidecar = beside.unwrap_or_default();
     let mut ctx = sidecar.context();
+    // The geometry is read only for the methods that need it, so that a sidecar without it
+    // still serves the others; its problem is reported as theirs and makes the run fail.
+    let mut geometry_error: Option<AnalysisError> = None;
+    if methods.iter().any(|m| needs_geometry(m.as_ref())) {
+        let sidecar_path = analysis::sidecar::sidecar_path(path);
+        let geometry = if found {
+            sidecar.context_with_geometry(&sidecar_path)
+        } else {
+            Err(AnalysisError::Sidecar {
+                path: sidecar_path,
+                message: "not found: CbC renders its template at the image's recorded geometry"
+                    .into(),
+            })
+        };
+        match geometry {
+            Ok(c) => ctx.scene = c.scene,
+            Err(e) => geometry_error = Some(e),
+        }
+        ctx.shape = shape.cloned();
+    }
     if let (Some(phase), Some(az)) = (args.phase_deg, args.azimuth_deg) {
         ctx.lighting = Some(Lighting::new(phase, az));
     }
     ctx.f_px = args.f_px.or(ctx.f_px);
     ctx.body_radius = args.body_radius.or(ctx.body_radius);
+    let ctx: Context = ctx;
     let results: Vec<MethodResult> = methods
         .iter()
         .map(|m| {
+            if let Some(e) = geometry_error
+                .as_ref()
+                .filter(|_| needs_geometry(m.as_ref()))
+            {
+                return MethodResult::failed(&name, m.name(), e);
+            }
             let start = Instant::now();
             let outcome = m.estimate(&image, &ctx);
             let seconds = start.elapsed().as_secs_f64();
@@ -175,7 +266,7 @@ fn analyse(path: &Path, methods: &[Box<dyn Method>], args: &Args) -> ImageOutcom
     }
     ImageOutcome {
         results,
-        unreadable: None,
+        unreadable: geometry_error.map(|e| e.to_string()),
     }
 }
 

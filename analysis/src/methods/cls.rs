@@ -434,6 +434,7 @@ impl Method for Cls {
             v,
             radius_px: Some(radius),
             background: None,
+            range: None,
         })
     }
 }

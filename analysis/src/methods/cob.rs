@@ -105,5 +105,6 @@ pub(crate) fn weighted_centroid(
         v,
         radius_px: None,
         background: bg,
+        range: None,
     })
 }

@@ -142,6 +142,7 @@ impl Method for Ef {
             v: ellipse.cy,
             radius_px: Some(0.5 * (ellipse.a + ellipse.b)),
             background: None,
+            range: None,
         })
     }
 }

@@ -19,17 +19,21 @@
 //! | `iwc-pc`       | variant | IWC minus a Lambertian sphere's phase offset, in perspective    |
 //! | `cob-pc-ls`    | variant | CoB minus a Lommel–Seeliger sphere's phase offset               |
 //! | `iwc-pc-ls`    | variant | IWC minus a Lommel–Seeliger sphere's phase offset               |
+//! | `cbc`          | variant | correlation with a render of an assumed shape model ([`cbc`])   |
 //!
 //! Every method is cheap to construct, `Send + Sync`, and may be called from many threads at once
 //! (CLS keeps its template spectra in a shared cache). What several methods derive from the same
 //! image (its detection, body mask, EF's limb points) is computed once per image and thread
-//! ([`shared`]).
+//! ([`shared`]). CbC also keeps its rendered templates, per model and geometry.
+
+use std::sync::Arc;
 
 use crate::error::{AnalysisError, Refusal, Result};
 use crate::image_io::Image;
 use crate::lighting::Lighting;
 use phase_correction::{PhaseCorrected, Photometry};
 
+pub mod cbc;
 pub mod cls;
 pub mod cob;
 pub mod ef;
@@ -38,7 +42,7 @@ pub mod phase_correction;
 pub mod shared;
 
 /// What a method may know besides the image.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Context {
     /// Phase angle and Sun azimuth (needed by CLS; EF uses it to keep the lit limb only).
     pub lighting: Option<Lighting>,
@@ -46,6 +50,11 @@ pub struct Context {
     pub f_px: Option<f64>,
     /// The body's radius, in the scene's length unit (for the range estimate).
     pub body_radius: Option<f64>,
+    /// The geometry the image was rendered at (camera, Sun, the body's attitude), from its
+    /// sidecar: CbC renders its template there.
+    pub scene: Option<Arc<cbc::SceneGeometry>>,
+    /// The assumed shape model and the a-priori errors (CbC).
+    pub shape: Option<Arc<cbc::ShapePrior>>,
 }
 
 /// A method's answer for one image, in image coordinates (docs/conventions.md §1).
@@ -59,12 +68,19 @@ pub struct Estimate {
     /// image's units; `None` when nothing was subtracted (the raw forms, and methods that do not
     /// weight pixels).
     pub background: Option<f64>,
+    /// The range the method measures itself (CbC, from its template's scale); `None`: the
+    /// range follows from the radius ([`Estimate::range`]).
+    pub range: Option<f64>,
 }
 
 impl Estimate {
-    /// Range from the apparent radius of a sphere of the body's radius `R` seen with focal length
-    /// `f`: `R / sin(atan(R_px / f))`, which is `R · f / R_px` to first order.
+    /// The range the method measured, else the range from the apparent radius of a sphere of
+    /// the body's radius `R` seen with focal length `f`: `R / sin(atan(R_px / f))`, which is
+    /// `R · f / R_px` to first order.
     pub fn range(&self, ctx: &Context) -> Option<f64> {
+        if self.range.is_some() {
+            return self.range;
+        }
         let (r_px, f, r) = (self.radius_px?, ctx.f_px?, ctx.body_radius?);
         (r_px > 0.0 && f > 0.0 && r > 0.0).then(|| r / (r_px / f).atan().sin())
     }
@@ -220,10 +236,23 @@ pub const REGISTRY: &[Entry] = &[
         version: 2,
         make: |_| Box::new(PhaseCorrected::new(2, Photometry::LommelSeeliger)),
     },
+    Entry {
+        name: "cbc",
+        description: "correlation with a render of the assumed shape model at the a-priori geometry",
+        paper: false,
+        version: 1,
+        make: |_| Box::new(cbc::Cbc::new()),
+    },
 ];
 
 /// The methods `analyze` runs when none are named.
 pub const DEFAULT_METHODS: &[&str] = &["cob", "iwc", "cls", "ef"];
+
+/// Whether the method `name` correlates with a shape model, and so needs one and the image's
+/// geometry in its [`Context`] (CbC).
+pub fn uses_shape_model(name: &str) -> bool {
+    name == "cbc"
+}
 
 /// The registry entry called `name`.
 pub fn entry(name: &str) -> Option<&'static Entry> {
@@ -269,11 +298,12 @@ mod tests {
             v: 0.0,
             radius_px: Some(100.0),
             background: None,
+            range: None,
         };
         let ctx = Context {
-            lighting: None,
             f_px: Some(5000.0),
             body_radius: Some(2.0),
+            ..Context::default()
         };
         let r = e.range(&ctx).unwrap();
         assert!(
@@ -281,5 +311,10 @@ mod tests {
             "{r}"
         );
         assert!(e.range(&Context::default()).is_none());
+        let measured = Estimate {
+            range: Some(7.0),
+            ..e
+        };
+        assert_eq!(measured.range(&ctx), Some(7.0));
     }
 }

@@ -440,6 +440,7 @@ impl Method for PhaseCorrected {
             v: centroid.v - ov,
             radius_px: Some(radius),
             background: centroid.background,
+            range: None,
         })
     }
 }

@@ -5,7 +5,9 @@
 //! each with its method's registry version; a cached row is reused when all of them still match
 //! (same pixels, same code of that method).
 
-use std::path::Path;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -14,6 +16,7 @@ use super::images::ImageJob;
 use super::table::{Row, write_json};
 use crate::error::{AnalysisError, Result};
 use crate::image_io::read_image;
+use crate::methods::cbc::{ShapeModel, ShapePrior};
 use crate::methods::{self, Method};
 use crate::sidecar::{Sidecar, SidecarExt};
 
@@ -50,6 +53,9 @@ fn method_version(name: &str) -> u32 {
 /// The methods of a study, built once and shared by every image.
 pub struct MethodSet {
     methods: Vec<Box<dyn Method>>,
+    /// The shape models CbC correlates with, read once per file: in a study, each image's own
+    /// model (the true model, the geometry exact).
+    shapes: Mutex<HashMap<PathBuf, Arc<ShapePrior>>>,
 }
 
 impl MethodSet {
@@ -59,7 +65,25 @@ impl MethodSet {
             .iter()
             .map(|n| methods::by_name(n, &methods::Options::default()))
             .collect::<Result<_>>()?;
-        Ok(MethodSet { methods })
+        Ok(MethodSet {
+            methods,
+            shapes: Mutex::default(),
+        })
+    }
+
+    /// The exact prior of the model in `path` (read once).
+    fn true_shape(&self, path: &Path) -> Result<Arc<ShapePrior>> {
+        if let Some(p) = self.shapes.lock().expect("shape cache lock").get(path) {
+            return Ok(p.clone());
+        }
+        let prior = Arc::new(ShapePrior::new(Arc::new(ShapeModel::load(path)?)));
+        let mut shapes = self.shapes.lock().expect("shape cache lock");
+        // The models of a study are many; keep those of the images being analysed.
+        if shapes.len() >= 16 {
+            shapes.clear();
+        }
+        shapes.insert(path.to_owned(), prior.clone());
+        Ok(prior)
     }
 
     /// The methods' names, in order.
@@ -114,7 +138,19 @@ pub fn analyse(
     }
     let png = job.png_path(renders);
     let image = read_image(&png)?;
-    let ctx = sidecar.context();
+    let to_compute = |m: &&Box<dyn Method>| !cached.iter().any(|r| r.method == m.name());
+    let ctx = if set
+        .methods
+        .iter()
+        .filter(to_compute)
+        .any(|m| methods::uses_shape_model(m.name()))
+    {
+        let mut ctx = sidecar.context_with_geometry(&job.sidecar_path(renders))?;
+        ctx.shape = Some(set.true_shape(&job.obj)?);
+        ctx
+    } else {
+        sidecar.context()
+    };
     let com = sidecar.com_px.ok_or_else(|| AnalysisError::Sidecar {
         path: job.sidecar_path(renders),
         message: "no com_px".into(),

@@ -1,0 +1,275 @@
+//! CbC on renders of the project's real shape models: the true model at the exact geometry,
+//! a shifted image, a wrong a-priori range, and its refusals and errors.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use analysis::methods::cbc::{SceneGeometry, ShapeModel, ShapePrior};
+use analysis::methods::{Context, Estimate, Method, Options, by_name};
+use analysis::sidecar::{Sidecar, SidecarExt};
+use analysis::{Image, Refusal};
+use glam::DVec3;
+use renderer::render::{RenderOptions, render_in_memory};
+use renderer::scene::{CameraSpec, LookAt, SceneSpec, SunSpec};
+use renderer::world::World;
+
+fn shape(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../scenes/shapes")
+        .join(format!("{name}.obj"))
+}
+
+/// A 512² render of the model `name` (in km) from `distance` bounding radii along `axis`, Sun
+/// at `phase_deg`, direct light and one bounce, Lambertian; the camera looks at `look_at`
+/// (the centre of mass when `None`). Returns the sensor image and its sidecar.
+fn render(name: &str, axis: DVec3, phase_deg: f64, look_at: Option<DVec3>) -> (Image, Sidecar) {
+    let model = ShapeModel::load(&shape(name)).unwrap();
+    let radius = model.mesh.max_distance_from(model.centroid);
+    let mut camera = CameraSpec::at(model.centroid + axis.normalize() * 12.0 * radius);
+    camera.resolution = [512, 512];
+    camera.look_at = look_at.map_or(LookAt::CenterOfMass, LookAt::Point);
+    camera.up = if axis.normalize().z.abs() > 0.9 {
+        DVec3::Y
+    } else {
+        DVec3::Z
+    };
+    let spec = SceneSpec::mesh(shape(name))
+        .with_camera(camera)
+        .with_sun(SunSpec::phase_azimuth(phase_deg, 30.0))
+        .with_sampling(16, 2)
+        .with_seed(7);
+    let world = World::new(spec).unwrap();
+    let rendered = render_in_memory(
+        &world,
+        &RenderOptions::default(),
+        &|_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let s = &rendered.sensor;
+    let image = Image::new(s.width, s.height, s.dn.iter().map(|&d| d as f32).collect()).unwrap();
+    (image, rendered.sidecar)
+}
+
+fn prior(name: &str) -> ShapePrior {
+    ShapePrior::new(Arc::new(ShapeModel::load(&shape(name)).unwrap()))
+}
+
+fn context(sidecar: &Sidecar, prior: ShapePrior) -> Context {
+    Context {
+        shape: Some(Arc::new(prior)),
+        ..sidecar
+            .context_with_geometry(Path::new("test.json"))
+            .unwrap()
+    }
+}
+
+fn cbc() -> Box<dyn Method> {
+    by_name("cbc", &Options::default()).unwrap()
+}
+
+fn estimate(image: &Image, ctx: &Context) -> Estimate {
+    cbc().estimate(image, ctx).unwrap()
+}
+
+#[test]
+fn the_true_model_at_the_exact_geometry_gives_the_centre_of_mass() {
+    for (name, axis, phase) in [
+        ("itokawa", DVec3::new(0.2, -1.0, 0.3), 40.0),
+        ("eros", DVec3::new(1.0, 0.3, 0.2), 20.0),
+        ("bennu", DVec3::new(0.0, 0.2, 1.0), 60.0),
+    ] {
+        let (image, sidecar) = render(name, axis, phase, None);
+        let ctx = context(&sidecar, prior(name));
+        let e = estimate(&image, &ctx);
+        let com = sidecar.com_px.unwrap();
+        let cee = e.cee(com);
+        assert!(cee < 0.1, "{name}: CEE {cee} px ({e:?}, true {com:?})");
+        let range = e.range(&ctx).unwrap();
+        let true_range = sidecar.range.unwrap();
+        assert!(
+            (range / true_range - 1.0).abs() < 0.002,
+            "{name}: range {range} for {true_range}"
+        );
+        // The shape-blind centre of brightness is far off at these phases: CbC did the work.
+        let cob = by_name("cob", &Options::default())
+            .unwrap()
+            .estimate(&image, &ctx)
+            .unwrap();
+        assert!(
+            cob.cee(com) > 5.0 * cee.max(0.02),
+            "{name}: CoB {}",
+            cob.cee(com)
+        );
+    }
+}
+
+#[test]
+fn a_shifted_image_gives_the_shift_back() {
+    // The image is taken with the camera pointed off the centre of mass by a fraction of a
+    // pixel and a few pixels; the template is rendered with the camera pointed at it (the
+    // a-priori pointing), so the correlation must find the offset.
+    let model = ShapeModel::load(&shape("itokawa")).unwrap();
+    let (_, exact) = render("itokawa", DVec3::new(0.2, -1.0, 0.3), 40.0, None);
+    let aim = model.centroid + DVec3::new(0.0131, 0.0, -0.0077);
+    let (image, shifted) = render("itokawa", DVec3::new(0.2, -1.0, 0.3), 40.0, Some(aim));
+    let com = shifted.com_px.unwrap();
+    let centre = exact.com_px.unwrap();
+    let moved = (com[0] - centre[0]).hypot(com[1] - centre[1]);
+    assert!(moved > 3.0, "the shift is {moved} px");
+    let ctx = context(&exact, prior("itokawa"));
+    let e = estimate(&image, &ctx);
+    assert!(
+        e.cee(com) < 0.1,
+        "CEE {} px ({e:?}, true {com:?})",
+        e.cee(com)
+    );
+}
+
+#[test]
+fn a_wrong_a_priori_range_is_searched_and_recovered() {
+    let (image, sidecar) = render("eros", DVec3::new(1.0, 0.3, 0.2), 20.0, None);
+    let true_range = sidecar.range.unwrap();
+    for scale in [1.15, 0.9] {
+        let ctx = context(
+            &sidecar,
+            ShapePrior {
+                range_scale: scale,
+                ..prior("eros")
+            },
+        );
+        let e = estimate(&image, &ctx);
+        let range = e.range(&ctx).unwrap();
+        assert!(
+            (range / true_range - 1.0).abs() < 0.002,
+            "a-priori ×{scale}: range {range} for {true_range}"
+        );
+        let cee = e.cee(sidecar.com_px.unwrap());
+        assert!(cee < 0.15, "a-priori ×{scale}: CEE {cee} px");
+    }
+}
+
+#[test]
+fn an_attitude_error_moves_the_answer_and_is_seeded() {
+    let (image, sidecar) = render("itokawa", DVec3::new(0.2, -1.0, 0.3), 40.0, None);
+    let com = sidecar.com_px.unwrap();
+    let tilted = |seed| {
+        let ctx = context(
+            &sidecar,
+            ShapePrior {
+                attitude_error_deg: 10.0,
+                attitude_seed: seed,
+                ..prior("itokawa")
+            },
+        );
+        estimate(&image, &ctx)
+    };
+    let (a, b, c) = (tilted(1), tilted(1), tilted(2));
+    assert_eq!(a, b, "the same seed gives the same answer");
+    assert_ne!(a, c, "another seed turns about another axis");
+    assert!(a.cee(com) > 0.2 && a.cee(com) < 60.0, "CEE {}", a.cee(com));
+}
+
+#[test]
+fn refusals() {
+    let (image, sidecar) = render("bennu", DVec3::new(0.0, 0.2, 1.0), 60.0, None);
+    let method = cbc();
+    let with_geometry = sidecar.context_with_geometry(Path::new("x.json")).unwrap();
+    assert_eq!(
+        method.estimate(&image, &with_geometry),
+        Err(Refusal::NoShapeModel)
+    );
+    let no_geometry = Context {
+        shape: Some(Arc::new(prior("bennu"))),
+        ..sidecar.context()
+    };
+    assert_eq!(
+        method.estimate(&image, &no_geometry),
+        Err(Refusal::NoGeometry)
+    );
+    let ctx = context(&sidecar, prior("bennu"));
+    let smaller = Image::from_fn(256, 256, |i, j| image.get(2 * i, 2 * j));
+    assert_eq!(method.estimate(&smaller, &ctx), Err(Refusal::NoGeometry));
+    let blank = Image::zeros(512, 512);
+    assert_eq!(method.estimate(&blank, &ctx), Err(Refusal::Blank));
+    // Far too close: the template overflows the frame (or the camera is inside the model).
+    for scale in [0.3, 0.05] {
+        let near = context(
+            &sidecar,
+            ShapePrior {
+                range_scale: scale,
+                ..prior("bennu")
+            },
+        );
+        assert_eq!(
+            method.estimate(&image, &near),
+            Err(Refusal::TemplateOffImage),
+            "×{scale}"
+        );
+    }
+    // The a-priori pointing puts the body out of the frame.
+    let elsewhere = SceneGeometry {
+        look_at: [5.0, 5.0, 5.0],
+        ..SceneGeometry::from_sidecar(&sidecar, Path::new("x.json")).unwrap()
+    };
+    let off = Context {
+        scene: Some(Arc::new(elsewhere)),
+        ..ctx.clone()
+    };
+    assert_eq!(
+        method.estimate(&image, &off),
+        Err(Refusal::TemplateOffImage)
+    );
+}
+
+#[test]
+fn errors_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nothing.obj");
+    let e = ShapeModel::load(&missing).unwrap_err().to_string();
+    assert!(e.contains("nothing.obj"), "{e}");
+    // An open mesh (a tetrahedron without one face) encloses no volume.
+    let open = dir.path().join("open.obj");
+    std::fs::write(
+        &open,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n",
+    )
+    .unwrap();
+    let e = ShapeModel::load(&open).unwrap_err().to_string();
+    assert!(e.contains("open.obj") && e.contains("not closed"), "{e}");
+    // Inward-facing faces: a negative volume.
+    let inside_out = dir.path().join("inside-out.obj");
+    std::fs::write(
+        &inside_out,
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 4 2\nf 1 3 4\nf 2 4 3\n",
+    )
+    .unwrap();
+    let e = ShapeModel::load(&inside_out).unwrap_err().to_string();
+    assert!(e.contains("inside-out.obj") && e.contains("volume"), "{e}");
+    // A sidecar written before the attitude was recorded.
+    let mut old = serde_json::to_value(render_sidecar()).unwrap();
+    old["model"].as_object_mut().unwrap().remove("attitude");
+    let old: Sidecar = serde_json::from_value(old).unwrap();
+    let e = old
+        .context_with_geometry(Path::new("dir/old.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("dir/old.json") && e.contains("attitude"), "{e}");
+    let bad = ShapePrior {
+        range_scale: -1.0,
+        ..prior("bennu")
+    };
+    assert!(bad.check().is_err());
+}
+
+fn render_sidecar() -> Sidecar {
+    render("bennu", DVec3::new(0.0, 0.2, 1.0), 60.0, None).1
+}
+
+#[test]
+fn a_render_records_the_identity_attitude() {
+    let sidecar = render_sidecar();
+    let attitude = sidecar.model.as_ref().unwrap().attitude.unwrap();
+    assert_eq!(attitude, renderer::sidecar::IDENTITY_ATTITUDE);
+}
