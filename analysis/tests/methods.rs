@@ -253,6 +253,7 @@ fn perspective_spheres_with_a_known_focal_length() {
             lighting: Some(Lighting::new(phase, az)),
             f_px: Some(f),
             body_radius: Some(1.0),
+            ..Context::default()
         };
         for name in ["cls", "ef"] {
             let e = method(name).estimate(&img, &ctx).unwrap();

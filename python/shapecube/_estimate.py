@@ -69,6 +69,7 @@ def estimate(
     azimuth_deg: Optional[float] = None,
     f_px: Optional[float] = None,
     body_radius: Optional[float] = None,
+    shape_model: Union[str, "os.PathLike[str]", None] = None,
 ) -> Estimate:
     """Runs ``method`` (see :func:`methods`) on a 2-D ``uint8``, ``uint16``, ``float32`` or
     ``float64`` image (row 0 at the top), with the lighting, focal length and body size of
@@ -77,7 +78,9 @@ def estimate(
     Gives the numbers ``analyze --json`` gives for the same pixels. Another dtype or a shape
     that is not 2-D is a TypeError; an unknown method a ValueError; a method that declines
     (blank, touching the border, NaN pixels, an empty image, ...) raises
-    :class:`shapecube.Refusal` with its code."""
+    :class:`shapecube.Refusal` with its code. ``shape_model`` is the mesh file ``cbc``
+    correlates with, rendered at the sidecar's geometry (a sidecar without the body's attitude
+    is a ValueError)."""
     if not isinstance(image, np.ndarray):
         raise TypeError(f"image must be a numpy array, not {type(image).__name__}")
     if image.dtype not in _DTYPES:
@@ -101,6 +104,7 @@ def estimate(
             azimuth_deg=azimuth_deg,
             f_px=f_px,
             body_radius=body_radius,
+            shape_model=None if shape_model is None else os.fspath(shape_model),
         )
     )
     return Estimate(

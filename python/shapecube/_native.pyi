@@ -48,6 +48,7 @@ def estimate(
     f_px: float | None = None,
     body_radius: float | None = None,
     name: str = "<array>",
+    shape_model: str | PathLike[str] | None = None,
 ) -> str: ...
 def study_run(
     spec: str | PathLike[str],

@@ -446,10 +446,11 @@ fn method_list() -> Vec<(&'static str, &'static str, &'static str)> {
 }
 
 /// Runs method `method` on a float32 image, with the sidecar's context (JSON text, named
-/// `sidecar_label` in errors) and `analyze`'s overrides. Returns `analyze --json`'s record as
-/// JSON text; a refusal raises `shapecube.Refusal`.
+/// `sidecar_label` in errors) and `analyze`'s overrides; `shape_model` is the mesh file CbC
+/// correlates with (at the sidecar's geometry, which it then needs). Returns `analyze --json`'s
+/// record as JSON text; a refusal raises `shapecube.Refusal`.
 #[pyfunction]
-#[pyo3(signature = (image, method, sidecar_json=None, sidecar_label="<sidecar>", background=None, phase_deg=None, azimuth_deg=None, f_px=None, body_radius=None, name="<array>"))]
+#[pyo3(signature = (image, method, sidecar_json=None, sidecar_label="<sidecar>", background=None, phase_deg=None, azimuth_deg=None, f_px=None, body_radius=None, name="<array>", shape_model=None))]
 #[allow(clippy::too_many_arguments)]
 fn estimate(
     py: Python<'_>,
@@ -463,6 +464,7 @@ fn estimate(
     f_px: Option<f64>,
     body_radius: Option<f64>,
     name: &str,
+    shape_model: Option<std::path::PathBuf>,
 ) -> PyResult<String> {
     let options = Options { background };
     let method = by_name(method, &options).map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -483,6 +485,21 @@ fn estimate(
     }
     ctx.f_px = f_px.or(ctx.f_px);
     ctx.body_radius = body_radius.or(ctx.body_radius);
+    if analysis::methods::uses_shape_model(method.name()) {
+        if sidecar_json.is_some() {
+            ctx.scene = sidecar
+                .context_with_geometry(Path::new(sidecar_label))
+                .map_err(|e| PyValueError::new_err(e.to_string()))?
+                .scene;
+        }
+        if let Some(path) = &shape_model {
+            let model = analysis::methods::cbc::ShapeModel::load(path)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+            ctx.shape = Some(std::sync::Arc::new(
+                analysis::methods::cbc::ShapePrior::new(std::sync::Arc::new(model)),
+            ));
+        }
+    }
     let shape = image.shape();
     let (height, width) = (shape[0], shape[1]);
     let data: Vec<f32> = image.as_array().iter().copied().collect();

@@ -410,6 +410,8 @@ mod tests {
         // Another tool's records that do not match the schema read as absent.
         assert_eq!((&s.brdf, &s.sensor), (&None, &None));
         assert_eq!(s.spp, Some(64));
+        // Written before the attitude was recorded: absent, not an identity assumed.
+        assert_eq!(s.model.as_ref().unwrap().attitude, None);
         let r = s.body_radius().unwrap();
         assert!((r - 20.0 * (292.6f64 / 5852.0).atan().sin()).abs() < 1e-12);
         let with_volume =

@@ -17,7 +17,7 @@ use clap::Parser;
 use rayon::prelude::*;
 
 use analysis::AnalysisError;
-use analysis::methods::cbc::{ShapeModel, ShapePrior};
+use analysis::methods::cbc::{ShapeModel, ShapePrior, Substitute};
 use analysis::methods::{self, Context, DEFAULT_METHODS, Method, Options, REGISTRY};
 use analysis::overlay::write_overlay;
 use analysis::result::MethodResult;
@@ -87,9 +87,22 @@ struct Args {
     /// Seed of the attitude error's axis.
     #[arg(long, default_value_t = 0)]
     cbc_attitude_seed: u64,
+    /// Correlate with a stand-in for the shape model instead: the sphere of its volume or the
+    /// ellipsoid of its inertia, about its centre of mass.
+    #[arg(long, value_enum)]
+    cbc_substitute: Option<SubstituteArg>,
     /// Write each image with the estimates (red) and the true centre (green cross) to DIR.
     #[arg(long, value_name = "DIR")]
     overlay: Option<PathBuf>,
+}
+
+/// `--cbc-substitute`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum SubstituteArg {
+    /// The sphere of the model's volume.
+    Sphere,
+    /// The ellipsoid of the model's mass and principal moments of inertia.
+    Ellipsoid,
 }
 
 /// The results for one image, or why the image could not be read.
@@ -163,7 +176,13 @@ fn shape_prior(args: &Args) -> Result<Option<Arc<ShapePrior>>> {
     let Some(path) = &args.shape_model else {
         return Ok(None);
     };
-    let model = ShapeModel::load(path)?;
+    let mut model = ShapeModel::load(path)?;
+    if let Some(kind) = args.cbc_substitute {
+        model = model.substitute(match kind {
+            SubstituteArg::Sphere => Substitute::Sphere,
+            SubstituteArg::Ellipsoid => Substitute::Ellipsoid,
+        })?;
+    }
     let brdf = args
         .cbc_brdf
         .as_deref()

@@ -156,6 +156,56 @@ impl ShapeModel {
     pub fn volume_radius(&self) -> f64 {
         (3.0 * self.volume / (4.0 * std::f64::consts::PI)).cbrt()
     }
+
+    /// A stand-in that keeps only part of what the model knows, centred on its centre of mass
+    /// (what a navigator has before a shape model):
+    ///
+    /// * [`Substitute::Sphere`]: the sphere of the model's volume, radius `(3V/4π)^{1/3}`;
+    /// * [`Substitute::Ellipsoid`]: the uniform ellipsoid of the model's mass (volume, unit
+    ///   density) and principal moments of inertia `I₁, I₂, I₃`, its axes along the principal
+    ///   axes: since `I₁ = M (b² + c²) / 5` and so on, the semi-axis along axis `k` is
+    ///   `sqrt(5 (I_i + I_j − I_k) / (2M))`.
+    ///
+    /// Both are icospheres of 20 480 faces mapped onto the surface and scaled so that the
+    /// polyhedron's volume is the solid's.
+    pub fn substitute(&self, kind: Substitute) -> Result<ShapeModel> {
+        let (radii, axes) = match kind {
+            Substitute::Sphere => (DVec3::splat(self.volume_radius()), DMat3::IDENTITY),
+            Substitute::Ellipsoid => {
+                let inertia = self.mesh.mass_properties().inertia;
+                let (moments, axes) = renderer::geometry::symmetric_eigen(inertia);
+                let m = moments.to_array();
+                let total = m.iter().sum::<f64>();
+                let r = m.map(|i| {
+                    (5.0 * (total - 2.0 * i) / (2.0 * self.volume))
+                        .max(0.0)
+                        .sqrt()
+                });
+                (DVec3::from_array(r), axes)
+            }
+        };
+        let mut mesh = TriMesh::icosphere(1.0, DVec3::ZERO, 5);
+        let unit = mesh.mass_properties().volume;
+        let fix = (4.0 / 3.0 * std::f64::consts::PI / unit).cbrt();
+        let c = self.centroid;
+        mesh.map_vertices(|x| c + axes * (x * fix * radii));
+        let report = mesh.edge_report();
+        let label = match kind {
+            Substitute::Sphere => "the sphere of the volume of",
+            Substitute::Ellipsoid => "the ellipsoid of the inertia of",
+        };
+        let path = PathBuf::from(format!("{label} {}", self.path.display()));
+        Self::from_mesh(mesh, report, &path)
+    }
+}
+
+/// What [`ShapeModel::substitute`] keeps of a model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Substitute {
+    /// The sphere of its volume.
+    Sphere,
+    /// The ellipsoid of its mass and principal moments of inertia.
+    Ellipsoid,
 }
 
 /// What CbC assumes about the body: its shape model and the a-priori errors of the geometry.
@@ -341,12 +391,13 @@ impl Method for Cbc {
     }
 
     fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate, Refusal> {
+        // The image's own checks first, as for every method (blank, saturated, border).
+        super::shared::facts(image).detection()?;
         let prior = ctx.shape.as_deref().ok_or(Refusal::NoShapeModel)?;
         let geometry = ctx.scene.as_deref().ok_or(Refusal::NoGeometry)?;
         if [image.width, image.height] != geometry.resolution.map(|n| n as usize) {
             return Err(Refusal::NoGeometry);
         }
-        super::shared::facts(image).detection()?;
         let a_priori = geometry.range() * prior.range_scale;
         let first = self.template(prior, geometry, a_priori)?;
         let prepared = PreparedImage::new(image);
@@ -507,7 +558,7 @@ fn fft_peak(image: &PreparedImage, template: &Image) -> Result<(f64, f64, f64), 
     let prepared = PreparedTemplate::new(template, image.fft_size());
     let map = ncc_maps(image, &[&prepared]).swap_remove(0);
     let (x, y, best) = map.argmax();
-    if !(best > 0.0) {
+    if best.is_nan() || best <= 0.0 {
         return Err(Refusal::NoCorrelation);
     }
     let (dx, dy, value) = refine_peak(&map.neighbourhood(x, y));
@@ -660,4 +711,77 @@ fn refine_scale(
         }
     }
     0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ellipsoid(radii: DVec3, turn: DMat3) -> ShapeModel {
+        let mut mesh = TriMesh::icosphere(1.0, DVec3::ZERO, 5);
+        let centre = DVec3::new(0.3, -0.2, 0.1);
+        mesh.map_vertices(|x| centre + turn * (x * radii));
+        let report = mesh.edge_report();
+        ShapeModel::from_mesh(mesh, report, Path::new("e.obj")).unwrap()
+    }
+
+    #[test]
+    fn substitutes_keep_the_volume_and_the_inertia() {
+        let turn = DMat3::from_axis_angle(DVec3::new(1.0, 2.0, 3.0).normalize(), 0.7);
+        let model = ellipsoid(DVec3::new(3.0, 2.0, 1.0), turn);
+        let sphere = model.substitute(Substitute::Sphere).unwrap();
+        assert!(
+            (sphere.volume / model.volume - 1.0).abs() < 1e-9,
+            "{}",
+            sphere.volume
+        );
+        assert!(sphere.centroid.distance(model.centroid) < 1e-9);
+        // The ellipsoid of an ellipsoid's inertia is that ellipsoid (to its facets).
+        let same = model.substitute(Substitute::Ellipsoid).unwrap();
+        let (a, b) = (
+            model.mesh.mass_properties().inertia,
+            same.mesh.mass_properties().inertia,
+        );
+        for (x, y) in a.to_cols_array().iter().zip(b.to_cols_array()) {
+            assert!((x - y).abs() < 2e-3 * a.x_axis.x.abs(), "{a} vs {b}");
+        }
+        assert!((same.volume / model.volume - 1.0).abs() < 1e-3);
+        assert!(same.path.display().to_string().contains("e.obj"));
+    }
+
+    #[test]
+    fn the_attitude_error_is_a_rotation_of_the_given_angle() {
+        let model = ellipsoid(DVec3::ONE, DMat3::IDENTITY);
+        let prior = ShapePrior {
+            attitude_error_deg: 15.0,
+            attitude_seed: 3,
+            ..ShapePrior::new(Arc::new(model))
+        };
+        let e = prior.attitude_error();
+        let angle = ((e.x_axis.x + e.y_axis.y + e.z_axis.z - 1.0) / 2.0).acos();
+        assert!((angle.to_degrees() - 15.0).abs() < 1e-9);
+        assert!((e.determinant() - 1.0).abs() < 1e-12);
+        let other = ShapePrior {
+            attitude_seed: 4,
+            ..prior.clone()
+        };
+        assert_ne!(other.attitude_error(), e);
+        assert_eq!(
+            ShapePrior {
+                attitude_error_deg: 0.0,
+                ..prior
+            }
+            .attitude_error(),
+            DMat3::IDENTITY
+        );
+    }
+
+    #[test]
+    fn magnifying_by_one_is_the_identity() {
+        let t = Image::from_fn(7, 5, |i, j| (i * 3 + j * 11) as f32);
+        assert_eq!(magnified(&t, 1.0).data, t.data);
+        let twice = magnified(&t, 2.0);
+        assert_eq!((twice.width, twice.height), (14, 10));
+        assert_eq!(binned(&twice).width, 7);
+    }
 }

@@ -138,13 +138,9 @@ pub fn analyse(
     }
     let png = job.png_path(renders);
     let image = read_image(&png)?;
-    let to_compute = |m: &&Box<dyn Method>| !cached.iter().any(|r| r.method == m.name());
-    let ctx = if set
-        .methods
-        .iter()
-        .filter(to_compute)
-        .any(|m| methods::uses_shape_model(m.name()))
-    {
+    let ctx = if set.methods.iter().any(|m| {
+        methods::uses_shape_model(m.name()) && !cached.iter().any(|r| r.method == m.name())
+    }) {
         let mut ctx = sidecar.context_with_geometry(&job.sidecar_path(renders))?;
         ctx.shape = Some(set.true_shape(&job.obj)?);
         ctx
