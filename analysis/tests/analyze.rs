@@ -206,3 +206,39 @@ fn lists_the_methods_with_their_form() {
         assert!(forms.contains(&(name, form)), "{name} {form}: {stdout}");
     }
 }
+
+#[test]
+fn cbc_needs_a_readable_model_and_the_recorded_attitude() {
+    let dir = tempfile::tempdir().unwrap();
+    sphere_case(dir.path(), "old", "png", 230.0);
+    let image = dir.path().join("old.png");
+    let image = image.to_str().unwrap();
+    let missing = dir.path().join("nothing.obj");
+    let (ok, _, err) = run(&[
+        image,
+        "--methods",
+        "cbc",
+        "--shape-model",
+        missing.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("nothing.obj"), "{err}");
+    // A sidecar written before the attitude was recorded: CbC's result is the error naming
+    // it, the other methods still answer, and the run fails.
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/shapes/bennu.obj");
+    let (ok, out, err) = run(&[
+        image,
+        "--methods",
+        "cob,cbc",
+        "--shape-model",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        !ok && err.contains("old.json") && err.contains("attitude"),
+        "{err}"
+    );
+    let rows: Vec<Value> = serde_json::from_str(&out).unwrap();
+    assert_eq!(rows.len(), 2);
+    assert!(rows[0]["u"].is_number(), "{out}");
+    assert_eq!(rows[1]["error_code"], "sidecar", "{out}");
+}

@@ -28,7 +28,7 @@ use analysis::{Lighting, read_image};
 #[command(
     name = "analyze",
     version,
-    about = "Estimate a small body's centre in images with CoB, IWC, CLS and EF",
+    about = "Estimate a small body's centre in images with CoB, IWC, CLS, EF and (given its shape model) CbC",
     after_help = "Methods (--list-methods describes them): cob, cob-raw, iwc, iwc-raw, cls, \
                   cls-bin, ef, ef-algebraic, ef-trim, cob-pc, iwc-pc, cob-pc-ls, iwc-pc-ls, cbc \
                   (with --shape-model).\n\
