@@ -88,7 +88,7 @@ const RECHECK_HALF_WIDTH: f64 = 0.02;
 
 /// At most this many renders of the template per estimate (the a-priori one and the ones at
 /// the ranges found).
-const MAX_RENDERS: usize = 4;
+pub const MAX_RENDERS: usize = 4;
 
 /// The largest magnification (and smallest, its inverse) the range search tries.
 const SCALE_LIMIT: f64 = 1.35;
