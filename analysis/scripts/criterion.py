@@ -57,6 +57,7 @@ SETTINGS = {
     "plain256-seed2": {"spp": 256, "seed": 12},
     # The paper study's former setting, now the named reference sampling.
     "reference-64": {"spp": 64},
+    "reference-64-seed2": {"spp": 64, "seed": 2},
     # Few samples, every path, interreflection filtered or not.
     "s4": {"spp": 4},
     "s4-f4": {"spp": 4, "indirect_filter_px": 4},
