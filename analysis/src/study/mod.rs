@@ -9,7 +9,8 @@
 //! [`sweep_results`]) sit below the stages; the [`executor`] renders and analyses a list of
 //! images; [`run`] and [`sweep`] drive it (a sweep runs one study per value of a swept
 //! setting); [`shard`] writes a machine's share, and [`mod@merge`] joins the shards. Nothing here
-//! is needed to analyse a single image.
+//! is needed to analyse a single image. [`knowledge`] is the shape-knowledge study of CbC,
+//! which `study run` runs for a spec with a `[knowledge]` part.
 
 pub mod cube;
 pub mod error_cubes;
@@ -18,6 +19,7 @@ pub mod executor;
 pub mod export;
 pub mod fingerprint;
 pub mod images;
+pub mod knowledge;
 pub mod merge;
 pub mod options;
 pub mod outcome;

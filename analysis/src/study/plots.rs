@@ -35,7 +35,8 @@ use crate::overlay::{cross, dot};
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
-fn register_font() {
+/// Registers the bundled font with plotters (once).
+pub(crate) fn register_font() {
     REGISTER.call_once(|| {
         // The font is a fixed asset of this crate: failing to parse it is a build defect.
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
@@ -522,7 +523,7 @@ fn contact_sheet(
 }
 
 /// Encodes `img` as PNG and writes it to `path` atomically.
-fn save_png(path: &Path, img: RgbImage) -> Result<()> {
+pub(crate) fn save_png(path: &Path, img: RgbImage) -> Result<()> {
     let mut bytes = Vec::new();
     img.write_to(
         &mut std::io::Cursor::new(&mut bytes),

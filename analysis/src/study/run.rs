@@ -40,6 +40,9 @@ pub fn run_study(
     opts: &RunOptions,
     progress: &(dyn Fn(RunProgress) + Sync),
 ) -> Result<StudyOutcome> {
+    if spec.knowledge.is_some() {
+        return super::knowledge::run_knowledge(spec, spec_path, opts, progress);
+    }
     let t_start = Instant::now();
     let out = &opts.out_dir;
     let cube_dir = out.join("cube");

@@ -38,6 +38,7 @@ use serde::{Deserialize, Serialize};
 use super::cube::spec::Coord;
 use super::cube::{CubeSpec, parse_coords, plan};
 pub use super::render_plan::{ExposurePlan, QuickPlan, RenderPlan};
+use super::knowledge::spec::KnowledgeSpec;
 use super::sweep_spec::SweepSpec;
 use super::view::View;
 use crate::error::{AnalysisError, Result};
@@ -58,6 +59,9 @@ pub struct StudySpec {
     /// A sensitivity sweep (`study sweep`): the parameter changed and its values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sweep: Option<SweepSpec>,
+    /// The shape-knowledge study of CbC (`study run`): its levels and shape-error measures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub knowledge: Option<KnowledgeSpec>,
 }
 
 /// The study's name, shapes and views.
@@ -206,6 +210,9 @@ impl StudySpec {
         }
         if let Some(sweep) = &self.sweep {
             sweep.validate(self)?;
+        }
+        if let Some(knowledge) = &self.knowledge {
+            knowledge.validate(self)?;
         }
         Ok(())
     }
