@@ -16,7 +16,11 @@ fn knowledge_spec(dir: &Path, images: &Path) -> std::path::PathBuf {
     let from = "images = \"../../out/paper\"";
     assert!(text.contains(from));
     let text = text
-        .replacen(from, &format!("images = {:?}", images.display().to_string()), 1)
+        .replacen(
+            from,
+            &format!("images = {:?}", images.display().to_string()),
+            1,
+        )
         .replacen(
             "quick = { models = [\"1-5-5\", \"9-1-1\"] }",
             "quick = { models = [\"1-5-5\"] }",
@@ -56,8 +60,7 @@ fn quick_knowledge_study_reuses_the_paper_images_and_has_every_level() {
     assert_eq!(k.rendered, 0, "the paper study's image is reused");
 
     let rows: Vec<KnowledgeRow> =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     let levels: Vec<&str> = rows.iter().map(|r| r.level.as_str()).collect();
     // Bennu (1-5-5): neighbours along rows and columns in layer 1 and Astraea above it.
     for level in [
@@ -88,11 +91,17 @@ fn quick_knowledge_study_reuses_the_paper_images_and_has_every_level() {
     for l in ["sphere", "ellipsoid", "decimated", "corner"] {
         let r = at(l);
         assert!(r.iou < 1.0 && r.iou > 0.3, "{l}: IoU {}", r.iou);
-        assert!(r.hausdorff > 0.0 && r.hausdorff < 1.0, "{l}: {}", r.hausdorff);
+        assert!(
+            r.hausdorff > 0.0 && r.hausdorff < 1.0,
+            "{l}: {}",
+            r.hausdorff
+        );
     }
     // The decimated model is much closer to the truth than another body.
     assert!(at("decimated").hausdorff < at("corner").hausdorff);
-    assert!(at("decimated").assumed_faces * 8 < at("true").assumed_faces);
+    // A real decimation: 10 % of the faces asked, at most 1.25⁴ of that when retried.
+    let (d, t) = (at("decimated").assumed_faces, at("true").assumed_faces);
+    assert!(d * 4 < t, "{d} of {t} faces");
     // The true model's template finds the centre; every row has the shape-blind comparison.
     let t = at("true");
     assert!(t.cee_px.unwrap() < 0.5, "{t:?}");
@@ -117,8 +126,7 @@ fn quick_knowledge_study_reuses_the_paper_images_and_has_every_level() {
     let again = run_study(&spec, &spec_path, &opts(&out), &|_| {}).unwrap();
     assert_eq!((again.rendered, again.estimated), (0, 0));
     let rows_again: Vec<KnowledgeRow> =
-        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(rows_again, rows);
 }
 
@@ -129,7 +137,11 @@ fn bad_knowledge_keys_and_values_are_named() {
     let text = common::spec_text("studies/shape-knowledge.toml");
     assert!(StudySpec::parse(&text, &path).is_ok());
     let cases = [
-        ("[knowledge]", "[knowledge]\ndecimate_ratio = 0.1", "decimate_ratio"),
+        (
+            "[knowledge]",
+            "[knowledge]\ndecimate_ratio = 0.1",
+            "decimate_ratio",
+        ),
         (
             "decimate_fraction = 0.1",
             "decimate_fraction = 1.5",
@@ -162,6 +174,9 @@ fn bad_knowledge_keys_and_values_are_named() {
         let e = StudySpec::parse(&text.replacen(from, to, 1), &path)
             .unwrap_err()
             .to_string();
-        assert!(e.contains(key) && e.contains("shape-knowledge.toml"), "{key}: {e}");
+        assert!(
+            e.contains(key) && e.contains("shape-knowledge.toml"),
+            "{key}: {e}"
+        );
     }
 }

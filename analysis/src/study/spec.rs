@@ -37,8 +37,8 @@ use serde::{Deserialize, Serialize};
 
 use super::cube::spec::Coord;
 use super::cube::{CubeSpec, parse_coords, plan};
-pub use super::render_plan::{ExposurePlan, QuickPlan, RenderPlan};
 use super::knowledge::spec::KnowledgeSpec;
+pub use super::render_plan::{ExposurePlan, QuickPlan, RenderPlan};
 use super::sweep_spec::SweepSpec;
 use super::view::View;
 use crate::error::{AnalysisError, Result};

@@ -4,10 +4,12 @@
 //! model's, in full precision.
 //!
 //! meshoptimizer refuses collapses that would fold a face over but does not promise a closed
-//! result: a decimated model with a boundary or a non-manifold edge is rejected, and the
-//! collapse is tried again at a larger face count (×1.25, up to four times) before it is an
-//! error, so a decimated model is always closed with a positive volume, like every model CbC
-//! correlates with.
+//! manifold: where a collapse squeezes a thin part flat, two faces on the same three vertices
+//! (a fin, of no volume) make their edges non-manifold. Such pairs are removed, which leaves
+//! the surface closed. A result still with a boundary or a non-manifold edge is rejected, and
+//! the collapse is tried again at a larger face count (×1.25, up to four times) before it is
+//! an error, so a decimated model is always closed with a positive volume, like every model
+//! CbC correlates with; its face count is recorded with every row.
 
 use renderer::geometry::TriMesh;
 
@@ -30,7 +32,7 @@ pub fn decimate(mesh: &TriMesh, fraction: f64) -> Result<TriMesh, String> {
             meshopt::SimplifyOptions::None,
             None,
         );
-        let decimated = compact(mesh, &kept);
+        let decimated = compact(mesh, &without_fins(&kept));
         let report = decimated.edge_report();
         let volume = decimated.mass_properties().volume;
         if report.is_closed() && volume > 0.0 {
@@ -45,6 +47,25 @@ pub fn decimate(mesh: &TriMesh, fraction: f64) -> Result<TriMesh, String> {
         target *= 1.25;
     }
     Err(format!("no closed decimation found (last try: {last})"))
+}
+
+/// `indices` without the pairs of faces on the same three vertices (a fin of no volume).
+fn without_fins(indices: &[u32]) -> Vec<u32> {
+    let key = |f: &[u32]| {
+        let mut k = [f[0], f[1], f[2]];
+        k.sort_unstable();
+        k
+    };
+    let mut count: std::collections::HashMap<[u32; 3], usize> = Default::default();
+    for f in indices.chunks(3) {
+        *count.entry(key(f)).or_default() += 1;
+    }
+    indices
+        .chunks(3)
+        .filter(|f| count[&key(f)] % 2 == 1)
+        .flatten()
+        .copied()
+        .collect()
 }
 
 /// The mesh of the faces `indices` (into `mesh`'s vertices), unused vertices dropped.
@@ -82,5 +103,11 @@ mod tests {
         assert!(d.edge_report().is_closed());
         let (v0, v1) = (s.mass_properties().volume, d.mass_properties().volume);
         assert!(v1 < v0 && v1 > 0.97 * v0, "{v1} vs {v0}");
+    }
+
+    #[test]
+    fn fins_are_removed_in_pairs() {
+        let kept = without_fins(&[0, 1, 2, 2, 1, 0, 0, 2, 3, 1, 3, 2]);
+        assert_eq!(kept, vec![0, 2, 3, 1, 3, 2]);
     }
 }

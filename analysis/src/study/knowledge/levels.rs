@@ -148,7 +148,14 @@ mod tests {
 
     #[test]
     fn neighbours_are_the_first_models_along_each_axis() {
-        let cells = [[1, 5, 5], [1, 9, 5], [1, 5, 1], [5, 5, 5], [1, 4, 4], [3, 5, 5]];
+        let cells = [
+            [1, 5, 5],
+            [1, 9, 5],
+            [1, 5, 1],
+            [5, 5, 5],
+            [1, 4, 4],
+            [3, 5, 5],
+        ];
         let n = neighbours([1, 5, 5], &cells);
         assert_eq!(
             n,
@@ -162,7 +169,14 @@ mod tests {
 
     #[test]
     fn the_nearest_corner_is_another_base() {
-        let bases = [[1, 1, 1], [1, 1, 9], [1, 9, 1], [1, 9, 9], [1, 5, 5], [5, 1, 1]];
+        let bases = [
+            [1, 1, 1],
+            [1, 1, 9],
+            [1, 9, 1],
+            [1, 9, 9],
+            [1, 5, 5],
+            [5, 1, 1],
+        ];
         assert_eq!(nearest_corner([1, 5, 5], &bases), Some([1, 1, 1]));
         assert_eq!(nearest_corner([1, 1, 1], &bases), Some([1, 1, 9]));
         assert_eq!(nearest_corner([4, 2, 2], &bases), Some([5, 1, 1]));

@@ -194,8 +194,7 @@ pub fn run_knowledge(
         progress,
     )?;
     let cube_seconds = t0.elapsed().as_secs_f64();
-    let records: HashMap<Coord, &ModelRecord> =
-        cube.models.iter().map(|m| (m.coords, m)).collect();
+    let records: HashMap<Coord, &ModelRecord> = cube.models.iter().map(|m| (m.coords, m)).collect();
 
     // 2. Renders and the shape-blind methods, as in the paper study.
     let stores = [PlanStore {
@@ -227,14 +226,14 @@ pub fn run_knowledge(
     for (c, model_levels) in &levels {
         let record = records[c];
         let obj = cube_dir.join(&record.obj);
-        let assumed = match assumed_models(k, record, &obj, model_levels, &records, &cube_dir, radius)
-        {
-            Ok(a) => a,
-            Err(e) => {
-                failures.push((record.stem.clone(), e.to_string()));
-                continue;
-            }
-        };
+        let assumed =
+            match assumed_models(k, record, &obj, model_levels, &records, &cube_dir, radius) {
+                Ok(a) => a,
+                Err(e) => {
+                    failures.push((record.stem.clone(), e.to_string()));
+                    continue;
+                }
+            };
         for (task, blind) in tasks.iter().zip(&blind_rows) {
             if task.image.model.coords != *c || blind.is_empty() {
                 continue;
@@ -265,7 +264,17 @@ pub fn run_knowledge(
     let t3 = Instant::now();
     let blind: Vec<Row> = blind_rows.into_iter().flatten().collect();
     let level_order: Vec<String> = output::level_order(&rows);
-    output::write(out, spec, &plan_, &views, &rows, &blind, &level_order, &failures, opts.quick)?;
+    output::write(
+        out,
+        spec,
+        &plan_,
+        &views,
+        &rows,
+        &blind,
+        &level_order,
+        &failures,
+        opts.quick,
+    )?;
     timings.report = t3.elapsed().as_secs_f64();
     timings.total = t_start.elapsed().as_secs_f64();
     let outcome = StudyOutcome {
@@ -319,9 +328,10 @@ fn assumed_models(
                     record.recipe_hash.clone(),
                 ),
                 Assumed::Decimated => {
-                    let mesh = decimate::decimate(&truth.mesh, k.decimate_fraction).map_err(
-                        |m| AnalysisError::Invalid(format!("decimating {}: {m}", obj.display())),
-                    )?;
+                    let mesh =
+                        decimate::decimate(&truth.mesh, k.decimate_fraction).map_err(|m| {
+                            AnalysisError::Invalid(format!("decimating {}: {m}", obj.display()))
+                        })?;
                     let report = mesh.edge_report();
                     let path = PathBuf::from(format!(
                         "{} decimated to {} of {} faces",
@@ -417,7 +427,11 @@ fn cbc_rows(
         .filter(|r| r.cee_px.is_some())
         .min_by(|a, b| a.cee_px.unwrap().total_cmp(&b.cee_px.unwrap()));
     let key_of = |l: &Level| {
-        let a = &assumed[if matches!(l.assumed, Assumed::True) { "true" } else { &l.label }];
+        let a = &assumed[if matches!(l.assumed, Assumed::True) {
+            "true"
+        } else {
+            &l.label
+        }];
         fingerprint::of_json(&serde_json::json!({
             "level": l, "recipe": a.recipe, "error": a.error,
         }))
@@ -428,10 +442,12 @@ fn cbc_rows(
         .collect();
     let mut fresh: HashMap<String, KnowledgeRow> = HashMap::new();
     if !missing.is_empty() {
-        let sidecar = job.current_render(renders).ok_or_else(|| AnalysisError::Sidecar {
-            path: job.sidecar_path(renders),
-            message: "no current render".into(),
-        })?;
+        let sidecar = job
+            .current_render(renders)
+            .ok_or_else(|| AnalysisError::Sidecar {
+                path: job.sidecar_path(renders),
+                message: "no current render".into(),
+            })?;
         let image = read_image(&job.png_path(renders))?;
         let base = sidecar.context_with_geometry(&job.sidecar_path(renders))?;
         let com = sidecar.com_px.ok_or_else(|| AnalysisError::Sidecar {
@@ -446,7 +462,11 @@ fn cbc_rows(
             let made: Vec<(String, KnowledgeRow)> = part
                 .par_iter()
                 .map(|l| {
-                    let a = &assumed[if matches!(l.assumed, Assumed::True) { "true" } else { &l.label }];
+                    let a = &assumed[if matches!(l.assumed, Assumed::True) {
+                        "true"
+                    } else {
+                        &l.label
+                    }];
                     let prior = ShapePrior {
                         range_scale: l.range_scale,
                         attitude_error_deg: l.attitude_error_deg,

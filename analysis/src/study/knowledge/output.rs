@@ -60,7 +60,9 @@ fn table() -> CsvTable<'static, KnowledgeRow> {
         .column("blind_method", |r| opt_text(r.blind_method.as_deref()))
         .column("blind_cee_px", |r| num(r.blind_cee_px))
         .column("refusal", |r| opt_text(r.refusal.as_deref()))
-        .column("refusal_message", |r| opt_text(r.refusal_message.as_deref()))
+        .column("refusal_message", |r| {
+            opt_text(r.refusal_message.as_deref())
+        })
 }
 
 /// One model's cell of a level's error cube.
@@ -200,7 +202,10 @@ pub fn crossovers(rows: &[KnowledgeRow]) -> Vec<Crossover> {
             if shape.is_empty() {
                 return None;
             }
-            let h: Vec<(f64, bool)> = shape.iter().map(|r| (r.hausdorff, r.cbc_better())).collect();
+            let h: Vec<(f64, bool)> = shape
+                .iter()
+                .map(|r| (r.hausdorff, r.cbc_better()))
+                .collect();
             // IoU: better iff IoU > t, i.e. −IoU < −t.
             let i: Vec<(f64, bool)> = shape.iter().map(|r| (-r.iou, r.cbc_better())).collect();
             let (th, ah) = best_split(&h);
@@ -236,8 +241,9 @@ pub fn sentence(c: &Crossover) -> String {
     }
     if c.cbc_better == c.estimates {
         return format!(
-            "{layer}: CbC stays the better choice at every shape error measured (up to a Hausdorff distance of {:.3} radii, IoU down to the lowest level's)."
-        , c.largest_won_hausdorff.unwrap_or(0.0));
+            "{layer}: CbC stays the better choice at every shape error measured (up to a Hausdorff distance of {:.3} radii, IoU down to the lowest level's).",
+            c.largest_won_hausdorff.unwrap_or(0.0)
+        );
     }
     format!(
         "{layer}: CbC stops being the better choice at a Hausdorff distance of about {:.3} radii (IoU about {:.3}); the rule \"CbC below it\" holds for {} of {} estimates ({} of {} by IoU).",
@@ -306,10 +312,7 @@ fn panel<DB: DrawingBackend>(
         .label("best shape-blind")
         .legend(move |(a, b)| Cross::new((a, b), 4, blind.stroke_width(2)));
     if let Some(t) = crossover {
-        chart.draw_series(LineSeries::new(
-            [(t, lo), (t, hi)],
-            BLACK.stroke_width(1),
-        ))?;
+        chart.draw_series(LineSeries::new([(t, lo), (t, hi)], BLACK.stroke_width(1)))?;
     }
     chart
         .configure_series_labels()
@@ -331,7 +334,9 @@ fn figure<DB: DrawingBackend>(
     for (k, c) in crossovers.iter().enumerate() {
         let of: Vec<&KnowledgeRow> = rows
             .iter()
-            .filter(|r| r.coords[0] == c.layer && r.attitude_error_deg == 0.0 && r.range_scale == 1.0)
+            .filter(|r| {
+                r.coords[0] == c.layer && r.attitude_error_deg == 0.0 && r.range_scale == 1.0
+            })
             .collect();
         let split = c.cbc_better > 0 && c.cbc_better < c.estimates;
         panel(
@@ -355,7 +360,11 @@ fn figure<DB: DrawingBackend>(
 }
 
 /// Writes the figure as PNG and SVG in `dir`; returns the files.
-fn write_figure(dir: &Path, rows: &[KnowledgeRow], crossovers: &[Crossover]) -> Result<Vec<PathBuf>> {
+fn write_figure(
+    dir: &Path,
+    rows: &[KnowledgeRow],
+    crossovers: &[Crossover],
+) -> Result<Vec<PathBuf>> {
     register_font();
     std::fs::create_dir_all(dir).map_err(|e| AnalysisError::io(dir, e))?;
     let stem = "knowledge_cee_vs_shape_error";
@@ -450,9 +459,15 @@ pub fn write(
         plan.resolution,
         plan.resolution,
         plan.spp,
-        if quick { " (a --quick run: not the study's figures)" } else { "" }
+        if quick {
+            " (a --quick run: not the study's figures)"
+        } else {
+            ""
+        }
     );
-    md.push_str(&format!("{intro}\n\n## Where CbC stops being the better choice\n\n"));
+    md.push_str(&format!(
+        "{intro}\n\n## Where CbC stops being the better choice\n\n"
+    ));
     let sentences: Vec<String> = cross.iter().map(sentence).collect();
     for s in &sentences {
         md.push_str(&format!("- {s}\n"));
@@ -471,12 +486,25 @@ pub fn write(
         let line = [
             level.clone(),
             models.to_string(),
-            format!("{:.4}", median(of.iter().map(|r| r.iou).collect()).unwrap_or(f64::NAN)),
-            format!("{:.4}", median(of.iter().map(|r| r.hausdorff).collect()).unwrap_or(f64::NAN)),
+            format!(
+                "{:.4}",
+                median(of.iter().map(|r| r.iou).collect()).unwrap_or(f64::NAN)
+            ),
+            format!(
+                "{:.4}",
+                median(of.iter().map(|r| r.hausdorff).collect()).unwrap_or(f64::NAN)
+            ),
             px(median(of.iter().filter_map(|r| r.cee_px).collect())),
             px(median(of.iter().filter_map(|r| r.blind_cee_px).collect())),
-            format!("{} of {}", of.iter().filter(|r| r.cbc_better()).count(), of.len()),
-            of.iter().filter(|r| r.refusal.is_some()).count().to_string(),
+            format!(
+                "{} of {}",
+                of.iter().filter(|r| r.cbc_better()).count(),
+                of.len()
+            ),
+            of.iter()
+                .filter(|r| r.refusal.is_some())
+                .count()
+                .to_string(),
         ];
         md.push_str(&format!("| {} |\n", line.join(" | ")));
         level_lines.push(line);
@@ -491,7 +519,11 @@ pub fn write(
     md.push_str("\nTables: `results.csv` (every estimate), `error_cubes.csv` (per level and model, means over views), `crossover.json`, `shape-blind/results.csv`.\n");
     atomic_write::text(&out.join("report.md"), &md)?;
 
-    let esc = |t: &str| t.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+    let esc = |t: &str| {
+        t.replace('&', "&amp;")
+            .replace('<', "&lt;")
+            .replace('>', "&gt;")
+    };
     html.push_str(&format!(
         "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>{0}</title><style>body{{font-family:sans-serif;max-width:1250px;margin:auto}}table{{border-collapse:collapse}}td,th{{border:1px solid #999;padding:2px 6px}}</style></head><body><h1>{0}</h1><p>{1}</p><h2>Where CbC stops being the better choice</h2><ul>",
         esc(&title),

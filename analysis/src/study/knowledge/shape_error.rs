@@ -21,8 +21,8 @@
 //! models' largest vertex distance).
 
 use glam::DVec3;
-use renderer::geometry::{ClosestPoint, TriMesh};
 use renderer::geometry::measures::one_sided_hausdorff_bounded;
+use renderer::geometry::{ClosestPoint, TriMesh};
 use serde::{Deserialize, Serialize};
 
 /// The distance of an assumed shape from the true one.
@@ -48,15 +48,16 @@ pub fn shape_error(
     let a = centred(truth);
     let b = centred(assumed);
     let (iou, dropped_lines) = volume_iou(&a, &b, lines, seed);
-    let hausdorff = if a == b {
-        0.0
-    } else {
-        let (ca, cb) = (ClosestPoint::build(&a), ClosestPoint::build(&b));
-        let pa = surface_points(&a, samples, seed);
-        let pb = surface_points(&b, samples, seed ^ 0x9e37_79b9_7f4a_7c15);
-        one_sided_hausdorff_bounded(&pa, &cb, |_| f64::INFINITY)
-            .max(one_sided_hausdorff_bounded(&pb, &ca, |_| f64::INFINITY))
-    };
+    let hausdorff =
+        if a == b {
+            0.0
+        } else {
+            let (ca, cb) = (ClosestPoint::build(&a), ClosestPoint::build(&b));
+            let pa = surface_points(&a, samples, seed);
+            let pb = surface_points(&b, samples, seed ^ 0x9e37_79b9_7f4a_7c15);
+            one_sided_hausdorff_bounded(&pa, &cb, |_| f64::INFINITY)
+                .max(one_sided_hausdorff_bounded(&pb, &ca, |_| f64::INFINITY))
+        };
     ShapeError {
         iou,
         hausdorff: hausdorff / radius,
@@ -92,7 +93,9 @@ fn surface_points(mesh: &TriMesh, n: usize, seed: u64) -> Vec<DVec3> {
     }
     for k in 0..n as u64 {
         let target = unit(seed, &[k, 0]) * total;
-        let f = cumulative.partition_point(|&c| c <= target).min(mesh.faces.len() - 1);
+        let f = cumulative
+            .partition_point(|&c| c <= target)
+            .min(mesh.faces.len() - 1);
         let [p, q, r] = mesh.triangle(f);
         let (mut s, mut t) = (unit(seed, &[k, 1]), unit(seed, &[k, 2]));
         if s + t > 1.0 {
@@ -124,7 +127,12 @@ impl LineGrid {
                 ]
             })
             .collect();
-        LineGrid { n, lo, cell, points }
+        LineGrid {
+            n,
+            lo,
+            cell,
+            points,
+        }
     }
 
     /// Per line, the sorted x of its crossings with `mesh`.
@@ -215,11 +223,7 @@ fn grid_volume(mesh: &TriMesh, n: usize, seed: u64) -> f64 {
         hi = [hi[0].max(v.y), hi[1].max(v.z)];
     }
     let grid = LineGrid::new(lo, hi, n, seed);
-    let length: f64 = grid
-        .crossings(mesh)
-        .iter()
-        .map(|c| overlap(c, c).0)
-        .sum();
+    let length: f64 = grid.crossings(mesh).iter().map(|c| overlap(c, c).0).sum();
     length * grid.cell[0] * grid.cell[1]
 }
 

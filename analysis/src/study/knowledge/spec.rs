@@ -141,8 +141,8 @@ impl KnowledgeSpec {
             .iter()
             .map(|m| m.coords)
             .collect();
-        let quick =
-            parse_coords(&self.quick.models.join(",")).map_err(|m| ("knowledge.quick.models".to_string(), m))?;
+        let quick = parse_coords(&self.quick.models.join(","))
+            .map_err(|m| ("knowledge.quick.models".to_string(), m))?;
         if let Some(c) = quick.iter().find(|c| !cells.contains(c)) {
             return bad(
                 "quick.models",
@@ -156,7 +156,10 @@ impl KnowledgeSpec {
             ));
         }
         let methods = &study.methods.run;
-        if let Some(k) = methods.iter().position(|m| crate::methods::uses_shape_model(m)) {
+        if let Some(k) = methods
+            .iter()
+            .position(|m| crate::methods::uses_shape_model(m))
+        {
             return Err((
                 format!("methods.run[{k}]"),
                 format!(
