@@ -269,7 +269,7 @@ fn panel<DB: DrawingBackend>(
         xs.iter().copied().fold(f64::INFINITY, f64::min),
         xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
     );
-    if !(x1 > x0) {
+    if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
         (x0, x1) = (x0 - 0.05, x0 + 0.05);
     }
     let pad = 0.05 * (x1 - x0);
