@@ -8,7 +8,7 @@
 //! as in the paper study, and CbC runs once per knowledge level ([`levels`]): the true model,
 //! a decimated one, the neighbouring cells, the nearest corner's base, the ellipsoid and the
 //! sphere, and the true model with attitude and range errors. Each row records how far the
-//! assumed shape is from the true one ([`shape_error`]).
+//! assumed shape is from the true one ([`mod@shape_error`]).
 //!
 //! `OUT/` then holds `results.csv/json` (one row per model × view × level),
 //! `shape-blind/results.csv/json` (the shape-blind methods' rows), `error_cubes.csv/json`
