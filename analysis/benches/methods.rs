@@ -1,7 +1,8 @@
 //! The methods on a 1024×1024 image of a lumpy, asteroid-like Lambertian body (overlapping
 //! ellipsoids in closed form, about 360 px across, phase 40°). Target: < 0.3 s for the four
 //! default ones; the paper study's six together, sharing one detection per image
-//! (`methods::shared`), against the detection alone.
+//! (`methods::shared`), with and without the AVX2 kernels (`analysis::simd`), against the
+//! detection alone.
 
 use std::hint::black_box;
 
@@ -95,6 +96,18 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
+    // The same six with the AVX2 kernels forbidden (`analysis::simd`): the ratio of the two
+    // lines is their gain, measured in one process.
+    let allowed = analysis::simd::set_avx2_allowed(false);
+    group.bench_function("paper study's six (baseline kernels)", |b| {
+        b.iter(|| {
+            let img = fresh();
+            for m in &six {
+                black_box(m.estimate(black_box(img), &ctx)).ok();
+            }
+        })
+    });
+    analysis::simd::set_avx2_allowed(allowed);
     group.bench_function("detect (what each method repeated before)", |b| {
         b.iter(|| black_box(detect(black_box(&img))).ok())
     });

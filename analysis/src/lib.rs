@@ -18,6 +18,7 @@ pub mod overlay;
 pub mod result;
 pub mod segment;
 pub mod sidecar;
+pub mod simd;
 pub mod sphere;
 pub mod stats;
 pub mod study;

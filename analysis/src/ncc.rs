@@ -314,7 +314,33 @@ impl DirectImage {
     /// Equation 4 at one placement (top-left pixel `(x0, y0)`, the window inside the image:
     /// [`DirectImage::holds`]) of a [`RunTemplate`]; the same value as [`DirectImage::ncc`] with
     /// the template's [`ZeroMean`], to rounding.
+    ///
+    /// On a CPU with AVX2 it runs compiled for it: the same operations in the same order (four
+    /// `f64` accumulators are one AVX2 register), so the same bits.
     pub fn ncc_runs(&self, t: &RunTemplate, x0: usize, y0: usize) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            // SAFETY: `simd::avx2` checked that the CPU has AVX2.
+            return unsafe { x86::ncc_runs_avx2(self, t, x0, y0) };
+        }
+        self.ncc_runs_baseline(t, x0, y0)
+    }
+
+    /// [`DirectImage::ncc_runs`] for the crate's baseline instruction set.
+    fn ncc_runs_baseline(&self, t: &RunTemplate, x0: usize, y0: usize) -> f64 {
+        self.ncc_runs_with(t, x0, y0, dot32)
+    }
+
+    /// [`DirectImage::ncc_runs`] with the dot product `dot` of a grey run (inlined into the
+    /// AVX2 kernel).
+    #[inline(always)]
+    fn ncc_runs_with(
+        &self,
+        t: &RunTemplate,
+        x0: usize,
+        y0: usize,
+        dot: impl Fn(&[f32], &[f32]) -> f64,
+    ) -> f64 {
         let (s1, s2) = self.sat.window(x0, y0, t.width, t.height);
         let mut sum = 0.0;
         if t.binary {
@@ -324,7 +350,7 @@ impl DirectImage {
         } else {
             for &(j, i0, i1, off) in &t.runs {
                 let row = &self.image.row(y0 + j)[x0 + i0..x0 + i1];
-                sum += dot32(row, &t.values[off..off + (i1 - i0)]);
+                sum += dot(row, &t.values[off..off + (i1 - i0)]);
             }
         }
         let k = (t.width * t.height) as f64;
@@ -421,8 +447,18 @@ impl RunTemplate {
 }
 
 /// `(Σ x, Σ (x − centre)²)` over `values` in `f64`, with four independent accumulators (so that
-/// it vectorises).
+/// it vectorises; with AVX2 where the CPU has it, the same bits).
 fn sums(values: &[f32], centre: f64) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::simd::avx2() {
+        // SAFETY: `simd::avx2` checked that the CPU has AVX2.
+        return unsafe { x86::sums_avx2(values, centre) };
+    }
+    sums_baseline(values, centre)
+}
+
+/// [`sums`] for the crate's baseline instruction set.
+fn sums_baseline(values: &[f32], centre: f64) -> (f64, f64) {
     let (mut s1, mut s2) = ([0.0f64; 4], [0.0f64; 4]);
     let chunks = values.chunks_exact(4);
     let rest = chunks.remainder();
@@ -443,6 +479,89 @@ fn sums(values: &[f32], centre: f64) -> (f64, f64) {
         s1[0] + s1[1] + s1[2] + s1[3] + t1,
         s2[0] + s2[1] + s2[2] + s2[3] + t2,
     )
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    //! The direct scores' inner loops compiled for AVX2: the four `f64` accumulators of the
+    //! baseline loops are the four lanes of one register, added, multiplied and summed in the
+    //! same order (no fused multiply-add), so the results have the same bits.
+
+    use std::arch::x86_64::{
+        __m256d, _mm_loadu_ps, _mm256_add_pd, _mm256_cvtps_pd, _mm256_mul_pd, _mm256_set1_pd,
+        _mm256_setzero_pd, _mm256_storeu_pd, _mm256_sub_pd,
+    };
+
+    use super::{DirectImage, RunTemplate};
+
+    /// The four lanes of `v`.
+    #[target_feature(enable = "avx2")]
+    fn lanes(v: __m256d) -> [f64; 4] {
+        let mut out = [0.0; 4];
+        // SAFETY: `out` holds four f64.
+        unsafe { _mm256_storeu_pd(out.as_mut_ptr(), v) };
+        out
+    }
+
+    /// Four `f32` widened to `f64`.
+    #[target_feature(enable = "avx2")]
+    fn widen(x: &[f32]) -> __m256d {
+        assert!(x.len() >= 4);
+        // SAFETY: `x` holds at least four f32.
+        _mm256_cvtps_pd(unsafe { _mm_loadu_ps(x.as_ptr()) })
+    }
+
+    /// [`DirectImage::ncc_runs`] compiled with AVX2 enabled.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn ncc_runs_avx2(image: &DirectImage, t: &RunTemplate, x0: usize, y0: usize) -> f64 {
+        image.ncc_runs_with(t, x0, y0, |a, b| {
+            // SAFETY: called only from this AVX2 kernel.
+            unsafe { dot32_avx2(a, b) }
+        })
+    }
+
+    /// [`super::dot32`] with AVX2.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[target_feature(enable = "avx2")]
+    unsafe fn dot32_avx2(a: &[f32], b: &[f32]) -> f64 {
+        let mut acc = _mm256_setzero_pd();
+        let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+        let (ra, rb) = (ca.remainder(), cb.remainder());
+        for (x, y) in ca.zip(cb) {
+            acc = _mm256_add_pd(acc, _mm256_mul_pd(widen(x), widen(y)));
+        }
+        let tail: f64 = ra.iter().zip(rb).map(|(&x, &y)| x as f64 * y as f64).sum();
+        let acc = lanes(acc);
+        acc[0] + acc[1] + acc[2] + acc[3] + tail
+    }
+
+    /// [`super::sums`] with AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn sums_avx2(values: &[f32], centre: f64) -> (f64, f64) {
+        let (mut s1, mut s2) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        let c = _mm256_set1_pd(centre);
+        let chunks = values.chunks_exact(4);
+        let rest = chunks.remainder();
+        for x in chunks {
+            let v = widen(x);
+            let d = _mm256_sub_pd(v, c);
+            s1 = _mm256_add_pd(s1, v);
+            s2 = _mm256_add_pd(s2, _mm256_mul_pd(d, d));
+        }
+        let (mut t1, mut t2) = (0.0, 0.0);
+        for &x in rest {
+            let d = x as f64 - centre;
+            t1 += x as f64;
+            t2 += d * d;
+        }
+        let (s1, s2) = (lanes(s1), lanes(s2));
+        (
+            s1[0] + s1[1] + s1[2] + s1[3] + t1,
+            s2[0] + s2[1] + s2[2] + s2[3] + t2,
+        )
+    }
 }
 
 /// `Σ a·b` in `f64`, with four independent accumulators (so that it vectorises).
@@ -686,6 +805,35 @@ mod tests {
             let (x, y, v) = maps[2].argmax();
             assert_eq!((x, y), (10, 3));
             assert!((v - 1.0).abs() < 1e-9);
+        }
+    }
+
+    /// The scores and sums dispatched on the CPU's features (AVX2 where it has them) give the
+    /// bits of the crate's baseline build.
+    #[test]
+    fn avx2_kernels_are_the_baseline_ones() {
+        let img = pseudo_random(41, 33, 5);
+        let direct = DirectImage::new(img.clone());
+        let grey = RunTemplate::new(&pseudo_random(13, 11, 6));
+        let disc = Image::from_fn(15, 14, |i, j| {
+            ((i as f64 - 7.1).hypot(j as f64 - 6.6) < 5.5) as u8 as f32
+        });
+        let binary = RunTemplate::new(&disc);
+        assert!(binary.binary && !grey.binary);
+        for t in [&grey, &binary] {
+            for (x, y) in [(0, 0), (3, 9), (20, 15), (26, 19)] {
+                let (a, b) = (direct.ncc_runs(t, x, y), direct.ncc_runs_baseline(t, x, y));
+                assert_eq!(a.to_bits(), b.to_bits(), "({x},{y})");
+            }
+        }
+        for n in [0, 3, 4, 7, 1000] {
+            let v = &img.data[..n];
+            let (a, b) = (sums(v, 1.25), sums_baseline(v, 1.25));
+            assert_eq!(
+                (a.0.to_bits(), a.1.to_bits()),
+                (b.0.to_bits(), b.1.to_bits()),
+                "{n}"
+            );
         }
     }
 

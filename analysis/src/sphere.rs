@@ -178,7 +178,30 @@ fn disc_box(
 
 impl LambertSphere {
     /// Renders the pixels `(i, j)` of `rect = (i0, i1, j0, j1)` into `out[(j − oy)·stride + i − ox]`.
+    ///
+    /// On a CPU with AVX2 the same loops are compiled for it (four `f64` lanes where the
+    /// baseline has two): the same operations in the same order, so the same bits
+    /// (`avx2_render_is_the_baseline_render`), in about half the instructions.
     fn render(
+        &self,
+        out: &mut [f32],
+        stride: usize,
+        origin: (usize, usize),
+        rect: (usize, usize, usize, usize),
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx2() {
+            // SAFETY: `simd::avx2` checked that the CPU has AVX2.
+            unsafe { x86::render_avx2(self, out, stride, origin, rect) };
+            return;
+        }
+        self.render_baseline(out, stride, origin, rect);
+    }
+
+    /// [`LambertSphere::render`] for the instruction set the crate is built for (inlined into
+    /// the AVX2 kernel, which compiles it again with wider vectors).
+    #[inline(always)]
+    fn render_baseline(
         &self,
         out: &mut [f32],
         stride: usize,
@@ -246,10 +269,13 @@ impl LambertSphere {
             // the distance from the centre's column), sampled at the pixel centre without a
             // test per pixel, so that the loop vectorises.
             let (a, b) = inner_span(&xx, nearest, yy, surely_inner);
-            let pixel = |k: usize| {
+            // The other columns: tested pixel by pixel (written in the loop, not as a closure,
+            // so that it compiles into the AVX2 kernel too).
+            for k in (0..a).chain(b..row.len()) {
                 let (x, d2) = (xs[k], xx[k] + yy);
                 if d2 > surely_outer {
-                    return 0.0;
+                    row[k] = 0.0;
+                    continue;
                 }
                 let in_band = d2 >= surely_inner && (d2.sqrt() - radius).abs() <= band;
                 let value = if in_band {
@@ -265,15 +291,31 @@ impl LambertSphere {
                 } else {
                     lambert(x, y, d2).unwrap_or(0.0)
                 };
-                value as f32
-            };
-            for k in (0..a).chain(b..row.len()) {
-                row[k] = pixel(k);
+                row[k] = value as f32;
             }
             for ((slot, &x), &x2) in row[a..b].iter_mut().zip(&xs[a..b]).zip(&xx[a..b]) {
                 *slot = lambert(x, y, x2 + yy).unwrap_or(0.0) as f32;
             }
         }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    //! The template render compiled for AVX2.
+
+    use super::LambertSphere;
+
+    /// [`LambertSphere::render`]'s loops, compiled with AVX2 enabled.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn render_avx2(
+        sphere: &LambertSphere,
+        out: &mut [f32],
+        stride: usize,
+        origin: (usize, usize),
+        rect: (usize, usize, usize, usize),
+    ) {
+        sphere.render_baseline(out, stride, origin, rect);
     }
 }
 
@@ -392,6 +434,43 @@ mod tests {
                         "({i}, {j})"
                     );
                 }
+            }
+        }
+    }
+
+    /// The render dispatched on the CPU's features (AVX2 where it has them) gives the bits of
+    /// the render compiled for the crate's baseline.
+    #[test]
+    fn avx2_render_is_the_baseline_render() {
+        for (cu, cv, r, p, phase, az) in [
+            (40.3, 37.9, 20.0, Projection::Orthographic, 35.0, 120.0),
+            (
+                40.5,
+                38.0,
+                31.7,
+                Projection::Perspective { f_px: 300.0 },
+                0.0,
+                0.0,
+            ),
+            (
+                5.2,
+                70.6,
+                12.5,
+                Projection::Perspective { f_px: 900.0 },
+                95.0,
+                250.0,
+            ),
+            (30.0, 30.0, 1.2, Projection::Orthographic, 10.0, 0.0),
+        ] {
+            let sphere = LambertSphere::new((cu, cv), r, p, &Lighting::new(phase, az), 4);
+            let (w, h) = (83, 76);
+            let dispatched = sphere.image(w, h);
+            let mut baseline = vec![0.0f32; w * h];
+            let rect = disc_box(w, h, cu, cv, r);
+            sphere.render_baseline(&mut baseline, w, (0, 0), rect);
+            assert!(dispatched.data.iter().any(|&x| x > 0.0));
+            for (k, (a, b)) in dispatched.data.iter().zip(&baseline).enumerate() {
+                assert_eq!(a.to_bits(), b.to_bits(), "pixel {k} of {cu}, {cv}, {r}");
             }
         }
     }

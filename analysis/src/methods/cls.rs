@@ -84,6 +84,12 @@
 //! by at most 9·10⁻¹² px (centre) and 1.2·10⁻⁸ px (radius): rounding of those sums, seen through
 //! the parabolas of the fine search. Instructions for all six methods on 5-5-5_y: 1.856 G →
 //! 1.754 G (callgrind).
+//!
+//! The template render and the run scores and sums run compiled for AVX2 where the CPU has it
+//! ([`crate::simd`]): the same operations in the same order, so the same bits; the fine
+//! stage's crop of the compared image is filled row by row. Over 36 images of twelve cube
+//! models (spp 4) no estimate moved; the whole `analyze` run of the six methods on 5-5-5 y (4
+//! spp) went from 2.07 G to 1.76 G instructions (callgrind).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -394,9 +400,7 @@ impl Method for Cls {
         );
         let side = 2 * reach as usize + 1;
         let fine = Fine {
-            direct: DirectImage::new(Image::from_fn(side, side, |i, j| {
-                work.get(crop.0 + i as isize, crop.1 + j as isize)
-            })),
+            direct: DirectImage::new(work.crop(crop, side)),
             crop,
             work,
             body_half,
@@ -453,6 +457,36 @@ impl Work<'_> {
             return 0.0;
         }
         self.value(self.image.get(x as usize, y as usize))
+    }
+
+    /// The `side × side` image whose pixel `(i, j)` is `get(x0 + i, y0 + j)`, filled row by
+    /// row from the frame's rows (the same values as pixel by pixel).
+    fn crop(&self, (x0, y0): (isize, isize), side: usize) -> Image {
+        let mut out = Image::zeros(side, side);
+        let (ox, oy) = self.origin;
+        let image = self.image;
+        // Columns of the crop inside both the work area and the frame.
+        let lo = 0isize.max(-x0).max(-(x0 + ox));
+        let hi = (side as isize)
+            .min(self.width as isize - x0)
+            .min(image.width as isize - x0 - ox);
+        if lo >= hi {
+            return out;
+        }
+        let (lo, hi) = (lo as usize, hi as usize);
+        for j in 0..side {
+            let wj = y0 + j as isize;
+            let y = wj + oy;
+            if wj < 0 || wj as usize >= self.height || y < 0 || y as usize >= image.height {
+                continue;
+            }
+            let x = (x0 + ox + lo as isize) as usize;
+            let src = &image.row(y as usize)[x..x + (hi - lo)];
+            for (dst, &v) in out.data[j * side + lo..j * side + hi].iter_mut().zip(src) {
+                *dst = self.value(v);
+            }
+        }
+        out
     }
 
     #[inline]
@@ -675,5 +709,37 @@ impl Fine<'_> {
             }
         }
         radius * (h * (m as f64 + parabola_vertex(lo, mid, hi))).exp()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The row-by-row crop holds the pixels that `Work::get` reads one by one, wherever the crop
+    /// lies against the frame and the work area.
+    #[test]
+    fn crop_is_get_pixel_by_pixel() {
+        let image = Image::from_fn(40, 30, |i, j| ((i * 7 + j * 13) % 17) as f32);
+        for mode in [Mode::Grey, Mode::Binary] {
+            let work = Work {
+                image: &image,
+                mode,
+                background: 3.0,
+                cut: 8.0,
+                origin: (-5, 4),
+                width: 38,
+                height: 33,
+            };
+            for (crop, side) in [((0, 0), 10), ((-7, -3), 25), ((20, 10), 30), ((50, 0), 5)] {
+                let c = work.crop(crop, side);
+                for j in 0..side {
+                    for i in 0..side {
+                        let want = work.get(crop.0 + i as isize, crop.1 + j as isize);
+                        assert_eq!(c.get(i, j).to_bits(), want.to_bits(), "{crop:?} ({i}, {j})");
+                    }
+                }
+            }
+        }
     }
 }
