@@ -89,7 +89,7 @@
 //! ([`crate::simd`]): the same operations in the same order, so the same bits; the fine
 //! stage's crop of the compared image is filled row by row. Over 36 images of twelve cube
 //! models (spp 4) no estimate moved; the whole `analyze` run of the six methods on 5-5-5 y (4
-//! spp) went from 2.07 G to 1.76 G instructions (callgrind).
+//! spp) went from 2.07 G to 1.67 G instructions (callgrind).
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
