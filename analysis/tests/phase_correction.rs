@@ -36,6 +36,7 @@ fn scene(distance: f64, brdf: BrdfSpec, phase: f64, azimuth: f64) -> SceneSpec {
             position: DVec3::new(0.0, -distance, 0.0),
             look_at: LookAt::Point(DVec3::ZERO),
             up: DVec3::Z,
+            distortion: None,
         },
         sun: SunSpec {
             direction: SunDirection::PhaseAzimuth {

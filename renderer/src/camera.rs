@@ -1,8 +1,13 @@
-//! The pinhole camera of docs/conventions.md §1 (OpenCV frame: z forward, x right, y down).
+//! The camera of docs/conventions.md §1 (OpenCV frame: z forward, x right, y down): a pinhole,
+//! or a pinhole with the intrinsics and lens distortion of a [`Lens`] ([`distortion`]).
+
+pub mod distortion;
 
 use glam::DVec3;
 
-/// A resolved pinhole camera.
+pub use distortion::{Distortion, Lens};
+
+/// A resolved camera: a pinhole, with a [`Lens`] when the scene gives a distortion.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     /// Width in pixels.
@@ -11,10 +16,12 @@ pub struct Camera {
     pub height: u32,
     /// Full horizontal field of view, degrees.
     pub fov_deg: f64,
-    /// Focal length in pixels: `(W/2) / tan(fov/2)`.
+    /// Focal length in pixels: `(W/2) / tan(fov/2)`, or the lens's `f_x`.
     pub f_px: f64,
-    /// Principal point `(W/2, H/2)`.
+    /// Principal point `(W/2, H/2)`, or the lens's.
     pub principal_point: [f64; 2],
+    /// The intrinsics and distortion of a non-pinhole camera; `None` for the pinhole.
+    pub lens: Option<Lens>,
     /// Position, world frame.
     pub position: DVec3,
     /// The point looked at.
@@ -58,6 +65,7 @@ impl Camera {
             fov_deg,
             f_px,
             principal_point: [w as f64 / 2.0, h as f64 / 2.0],
+            lens: None,
             position,
             look_at,
             up,
@@ -74,23 +82,69 @@ impl Camera {
         DVec3::new(d.dot(self.x), d.dot(self.y), d.dot(self.z))
     }
 
-    /// Pinhole projection `(u, v)` of a world point in front of the camera.
+    /// The camera with `lens`: its focal length `f_x` and principal point replace the
+    /// pinhole's.
+    pub fn with_lens(self, lens: Lens) -> Camera {
+        Camera {
+            f_px: lens.fx,
+            principal_point: lens.principal_point,
+            lens: Some(lens),
+            ..self
+        }
+    }
+
+    /// Projection `(u, v)` of a world point in front of the camera, through the lens's
+    /// distortion when there is one.
     pub fn project(&self, p: DVec3) -> Option<[f64; 2]> {
         let c = self.to_camera(p);
-        (c.z > 0.0).then(|| {
-            [
+        (c.z > 0.0).then(|| match &self.lens {
+            None => [
                 self.principal_point[0] + self.f_px * c.x / c.z,
                 self.principal_point[1] + self.f_px * c.y / c.z,
-            ]
+            ],
+            Some(lens) => lens.project_normalised([c.x / c.z, c.y / c.z]),
         })
     }
 
-    /// Unit world direction of the ray through image point `(u, v)`.
+    /// Projection `(u, v)` of a world point in front of the camera by the pinhole with the
+    /// camera's intrinsics, distortion left out: where the point would be imaged without it.
+    /// For a pinhole camera the same as [`Camera::project`].
+    pub fn project_pinhole(&self, p: DVec3) -> Option<[f64; 2]> {
+        match &self.lens {
+            None => self.project(p),
+            Some(lens) => {
+                let c = self.to_camera(p);
+                (c.z > 0.0).then(|| lens.pinhole_pixel([c.x / c.z, c.y / c.z]))
+            }
+        }
+    }
+
+    /// The undistorted normalised point `(X/Z, Y/Z)` seen at image point `(u, v)`; through a
+    /// lens, the inverse model's solution (its best iterate where it fails to converge, which
+    /// [`Lens::check_invertible`] rules out over the frame when the world is built).
+    #[inline]
+    pub fn normalised_point(&self, u: f64, v: f64) -> [f64; 2] {
+        match &self.lens {
+            None => [
+                (u - self.principal_point[0]) / self.f_px,
+                (v - self.principal_point[1]) / self.f_px,
+            ],
+            Some(lens) => lens.distortion.newton(lens.pixel_to_distorted([u, v])).0,
+        }
+    }
+
+    /// Unit world direction of the ray through image point `(u, v)` (through the lens's
+    /// inverse distortion when there is one).
     #[inline]
     pub fn ray_direction(&self, u: f64, v: f64) -> DVec3 {
-        let dx = (u - self.principal_point[0]) / self.f_px;
-        let dy = (v - self.principal_point[1]) / self.f_px;
-        (self.x * dx + self.y * dy + self.z).normalize()
+        let [dx, dy] = self.normalised_point(u, v);
+        self.direction_of_normalised(dx, dy)
+    }
+
+    /// Unit world direction of the undistorted normalised point `(x, y)`.
+    #[inline]
+    pub fn direction_of_normalised(&self, x: f64, y: f64) -> DVec3 {
+        (self.x * x + self.y * y + self.z).normalize()
     }
 
     /// Apparent radius in pixels of a sphere of `radius` at `center`: the radius of the circle

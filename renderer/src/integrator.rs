@@ -25,6 +25,7 @@ use glam::Vec3A;
 use rayon::prelude::*;
 
 use crate::adaptive::{self, PixelEstimate, SamplingReport};
+use crate::camera::Lens;
 use crate::geometry::body::NO_FACE;
 use crate::geometry::bvh::to_f32;
 use crate::geometry::packet::{LANES, RayPacket, SimdLevel, TraceMode, trace_mode};
@@ -409,6 +410,9 @@ pub struct CameraRays {
     z: Vec3A,
     inv_f: f32,
     principal_point: [f64; 2],
+    /// A lens's intrinsics and distortion: then each sample's direction is solved for in
+    /// double precision through the inverse model.
+    lens: Option<Lens>,
 }
 
 impl CameraRays {
@@ -421,12 +425,19 @@ impl CameraRays {
             z: to_f32(cam.z),
             inv_f: (1.0 / cam.f_px) as f32,
             principal_point: cam.principal_point,
+            lens: cam.lens,
         }
     }
 
     /// The unit direction through point `p ∈ [0, 1)²` of pixel (`col`, `row`).
     #[inline]
     pub fn direction(&self, col: u32, row: u32, p: glam::Vec2) -> Vec3A {
+        if let Some(lens) = &self.lens {
+            let u = f64::from(col) + f64::from(p.x);
+            let v = f64::from(row) + f64::from(p.y);
+            let [x, y] = lens.distortion.newton(lens.pixel_to_distorted([u, v])).0;
+            return (self.x * x as f32 + self.y * y as f32 + self.z).normalize();
+        }
         let du = (col as f64 - self.principal_point[0]) as f32 + p.x;
         let dv = (row as f64 - self.principal_point[1]) as f32 + p.y;
         (self.x * (du * self.inv_f) + self.y * (dv * self.inv_f) + self.z).normalize()
@@ -442,13 +453,34 @@ fn frustum_meets_sphere(world: &World, [u0, v0, u1, v1]: [f64; 4]) -> bool {
     let centre = world.body.center_of_mass - cam.position;
     // A margin for the f32 tracing and the tessellation's own rounding.
     let radius = world.body.bounding_radius * (1.0 + 1e-6) + 1e-9 * centre.length();
-    let corners = [
-        cam.ray_direction(u0, v0),
-        cam.ray_direction(u1, v0),
-        cam.ray_direction(u1, v1),
-        cam.ray_direction(u0, v1),
-    ];
-    let middle = cam.ray_direction(0.5 * (u0 + u1), 0.5 * (v0 + v1));
+    let (corners, middle) = match &cam.lens {
+        None => (
+            [
+                cam.ray_direction(u0, v0),
+                cam.ray_direction(u1, v0),
+                cam.ray_direction(u1, v1),
+                cam.ray_direction(u0, v1),
+            ],
+            cam.ray_direction(0.5 * (u0 + u1), 0.5 * (v0 + v1)),
+        ),
+        Some(lens) => {
+            // Distortion curves the rectangle's edges: take the pinhole frustum of the box
+            // that bounds the undistorted points of its boundary (every pixel corner on it),
+            // widened by a pixel.
+            let [x0, y0, x1, y1] = undistorted_bounds(cam, [u0, v0, u1, v1]);
+            let margin = 1.0 / lens.fx.min(lens.fy);
+            let (x0, y0, x1, y1) = (x0 - margin, y0 - margin, x1 + margin, y1 + margin);
+            (
+                [
+                    cam.direction_of_normalised(x0, y0),
+                    cam.direction_of_normalised(x1, y0),
+                    cam.direction_of_normalised(x1, y1),
+                    cam.direction_of_normalised(x0, y1),
+                ],
+                cam.direction_of_normalised(0.5 * (x0 + x1), 0.5 * (y0 + y1)),
+            )
+        }
+    };
     (0..4).all(|k| {
         let normal = corners[k].cross(corners[(k + 1) % 4]).normalize();
         let inward = if normal.dot(middle) < 0.0 {
@@ -458,6 +490,33 @@ fn frustum_meets_sphere(world: &World, [u0, v0, u1, v1]: [f64; 4]) -> bool {
         };
         inward.dot(centre) >= -radius
     })
+}
+
+/// The box `[x0, y0, x1, y1]` in undistorted normalised coordinates that holds the inverse
+/// images of the pixel corners on the boundary of the image rectangle `[u0, v0, u1, v1]`.
+fn undistorted_bounds(cam: &crate::camera::Camera, [u0, v0, u1, v1]: [f64; 4]) -> [f64; 4] {
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    let mut add = |u: f64, v: f64| {
+        let [x, y] = cam.normalised_point(u, v);
+        b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+    };
+    let (nu, nv) = ((u1 - u0).ceil() as u32, (v1 - v0).ceil() as u32);
+    for i in 0..=nu {
+        let u = (u0 + f64::from(i)).min(u1);
+        add(u, v0);
+        add(u, v1);
+    }
+    for j in 0..=nv {
+        let v = (v0 + f64::from(j)).min(v1);
+        add(u0, v);
+        add(u1, v);
+    }
+    b
 }
 
 /// One camera sample to trace: its direction from the camera, and the sampler and sample index

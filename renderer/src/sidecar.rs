@@ -78,6 +78,10 @@ pub struct SensorRecord {
     pub jpeg_quality: Option<u8>,
     /// Pixels at full scale.
     pub saturated_pixels: usize,
+    /// The response applied before quantisation: `"linear"`, `"srgb"` or `{"gamma": g}`
+    /// (absent in sidecars written before it was recorded: linear).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub response: Option<crate::scene::Response>,
 }
 
 /// The body: what was rendered.
@@ -136,6 +140,22 @@ pub struct Sidecar {
     /// is behind the camera; read as absent then).
     #[serde(deserialize_with = "finite_pair")]
     pub com_px: Option<[f64; 2]>,
+    /// Through a lens with distortion, the centre of mass's projection by the pinhole with the
+    /// same intrinsics (`com_px` is then the distorted projection); absent for a pinhole camera.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "finite_pair"
+    )]
+    pub com_px_pinhole: Option<[f64; 2]>,
+    /// The camera's intrinsics and distortion model with its coefficients (docs/conventions.md
+    /// §1); absent for a pinhole camera.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "lenient"
+    )]
+    pub lens: Option<crate::camera::Lens>,
     /// Camera-to-centre-of-mass distance, scene units.
     pub range: Option<f64>,
     /// Apparent radius of the bounding sphere about the centre of mass, pixels.
@@ -298,6 +318,10 @@ impl Sidecar {
             }),
             com_world: Some(com.to_array()),
             com_px: Some(com_px),
+            com_px_pinhole: cam
+                .lens
+                .map(|_| cam.project_pinhole(com).unwrap_or([f64::NAN, f64::NAN])),
+            lens: cam.lens,
             range: Some(cam.position.distance(com)),
             bounding_radius_px: Some(cam.apparent_radius_px(com, world.body.bounding_radius)),
             bounding_radius: Some(world.body.bounding_radius),
@@ -331,6 +355,7 @@ impl Sidecar {
                 format: format.into(),
                 jpeg_quality,
                 saturated_pixels: sensor.saturated_pixels,
+                response: Some(s.response),
             }),
             model: Some(ModelRecord {
                 kind: kind.into(),

@@ -134,7 +134,7 @@ impl World {
             LookAt::Point(p) => p,
             LookAt::CenterOfMass => com,
         };
-        let camera =
+        let mut camera =
             Camera::new(c.resolution, c.fov_deg, c.position, look_at, c.up).map_err(|message| {
                 RenderError::SceneValue {
                     path: spec.path.clone(),
@@ -142,6 +142,24 @@ impl World {
                     message,
                 }
             })?;
+        if let Some(lens_spec) = &c.distortion {
+            let lens = lens_spec.resolve(c.resolution, camera.f_px);
+            lens.check_invertible(c.resolution[0], c.resolution[1])
+                .map_err(|e| RenderError::SceneValue {
+                    path: spec.path.clone(),
+                    key: "camera.distortion".into(),
+                    message: format!(
+                        "the {} model is not invertible over the {}×{} image: at pixel ({}, {}) {}",
+                        lens.distortion.name(),
+                        c.resolution[0],
+                        c.resolution[1],
+                        e.pixel[0],
+                        e.pixel[1],
+                        e.problem
+                    ),
+                })?;
+            camera = camera.with_lens(lens);
+        }
         if camera.position.distance(com) <= body.bounding_radius {
             return Err(RenderError::SceneValue {
                 path: spec.path.clone(),
@@ -228,6 +246,7 @@ impl World {
                 fov_deg: cam.fov_deg,
                 f_px: cam.f_px,
                 principal_point: cam.principal_point,
+                lens: cam.lens,
                 position: cam.position,
                 look_at: cam.look_at,
                 look_at_com: matches!(spec.camera.look_at, LookAt::CenterOfMass),
@@ -402,6 +421,9 @@ pub struct ResolvedCamera {
     pub f_px: f64,
     /// Principal point.
     pub principal_point: [f64; 2],
+    /// The lens's intrinsics and distortion; absent for a pinhole camera.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lens: Option<crate::camera::Lens>,
     /// Position.
     pub position: DVec3,
     /// The point looked at (the centre of mass when `look_at_com`).

@@ -48,6 +48,7 @@ fn scene(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Option<
             position: DVec3::new(0.5, -20.0, 0.3),
             look_at: LookAt::Point(DVec3::new(-0.6, 0.0, 0.45)),
             up: DVec3::new(0.1, 0.0, 1.0),
+            distortion: None,
         },
         sun: SunSpec {
             irradiance: 1.7,

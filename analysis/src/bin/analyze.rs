@@ -7,6 +7,12 @@
 //! `--methods cbc --shape-model FILE` correlates with a render of the assumed shape model at each
 //! image's recorded geometry (camera, Sun, attitude: the sidecar must record them), with the
 //! a-priori errors and the template's BRDF of the `--cbc-*` options.
+//!
+//! `--undistort` moves each estimate through the inverse of the lens model the sidecar records
+//! (docs/conventions.md §1) to where a pinhole with the same intrinsics would image it, and
+//! states its error against the sidecar's `com_px_pinhole`: the estimates and errors are then
+//! in the undistorted frame, which the output names (`frame`). Without it they are in the
+//! image as taken (the distorted frame when the camera has a lens).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -91,6 +97,11 @@ struct Args {
     /// ellipsoid of its inertia, about its centre of mass.
     #[arg(long, value_enum)]
     cbc_substitute: Option<SubstituteArg>,
+    /// Map each estimate through the inverse of the sidecar's lens model and state its error
+    /// against the pinhole projection of the centre of mass (`com_px_pinhole`): results in the
+    /// undistorted frame. A pinhole camera's estimates are unchanged.
+    #[arg(long)]
+    undistort: bool,
     /// Write each image with the estimates (red) and the true centre (green cross) to DIR.
     #[arg(long, value_name = "DIR")]
     overlay: Option<PathBuf>,
@@ -147,14 +158,34 @@ fn run() -> Result<()> {
 
     let results: Vec<&MethodResult> = outcomes.iter().flat_map(|o| &o.results).collect();
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&results)?);
+        if args.undistort {
+            let tagged: Vec<serde_json::Value> = results
+                .iter()
+                .map(|r| {
+                    let mut v = serde_json::to_value(r)?;
+                    v["frame"] = UNDISTORTED_FRAME.into();
+                    Ok(v)
+                })
+                .collect::<Result<_, serde_json::Error>>()?;
+            println!("{}", serde_json::to_string_pretty(&tagged)?);
+        } else {
+            println!("{}", serde_json::to_string_pretty(&results)?);
+        }
     } else if args.csv {
-        let table = MethodResult::csv_table();
+        let mut table = MethodResult::csv_table();
+        if args.undistort {
+            table = table.column("frame", |_| UNDISTORTED_FRAME.to_string());
+        }
         println!("{}", table.header());
         for r in &results {
             println!("{}", table.line(r));
         }
     } else {
+        if args.undistort {
+            println!(
+                "estimates and cee_px in the undistorted frame (pinhole with the lens's intrinsics)"
+            );
+        }
         print_table(&results);
     }
     let failed: Vec<&str> = outcomes
@@ -271,6 +302,9 @@ fn analyse(
             let start = Instant::now();
             let outcome = m.estimate(&image, &ctx);
             let seconds = start.elapsed().as_secs_f64();
+            if args.undistort {
+                return undistorted_result(&name, m.name(), outcome, &ctx, &sidecar, seconds);
+            }
             MethodResult::new(&name, m.name(), &outcome, &ctx, sidecar.com_px, seconds)
         })
         .collect();
@@ -287,6 +321,47 @@ fn analyse(
     ImageOutcome {
         results,
         unreadable: geometry_error.map(|e| e.to_string()),
+    }
+}
+
+/// How `--undistort`'s output names its frame.
+const UNDISTORTED_FRAME: &str = "undistorted";
+
+/// The result of `outcome` moved to the undistorted frame of the sidecar's lens (a pinhole
+/// camera's unchanged), its error against the pinhole projection of the centre of mass; an
+/// estimate the inverse model does not converge at is reported as an error.
+fn undistorted_result(
+    name: &str,
+    method: &str,
+    outcome: std::result::Result<methods::Estimate, analysis::Refusal>,
+    ctx: &Context,
+    sidecar: &Sidecar,
+    seconds: f64,
+) -> MethodResult {
+    let Some(lens) = sidecar.lens else {
+        return MethodResult::new(name, method, &outcome, ctx, sidecar.com_px, seconds);
+    };
+    let truth = sidecar.com_px_pinhole;
+    match outcome {
+        Ok(e) => match lens.undistorted_pixel([e.u, e.v]) {
+            Some([u, v]) => {
+                let moved = Ok(methods::Estimate { u, v, ..e });
+                MethodResult::new(name, method, &moved, ctx, truth, seconds)
+            }
+            None => {
+                let mut r = MethodResult::new(name, method, &Ok(e), ctx, None, seconds);
+                (r.u, r.v, r.radius_px, r.range) = (None, None, None, None);
+                r.error = Some(format!(
+                    "the estimate ({:.3}, {:.3}) does not undistort: the {} model's inverse does not converge there",
+                    e.u,
+                    e.v,
+                    lens.distortion.name()
+                ));
+                r.error_code = Some("undistort".into());
+                r
+            }
+        },
+        Err(_) => MethodResult::new(name, method, &outcome, ctx, truth, seconds),
     }
 }
 

@@ -495,6 +495,7 @@ fn render_template(
             position: camera,
             look_at: LookAt::Point(DVec3::from_array(geometry.look_at)),
             up: DVec3::from_array(geometry.up),
+            distortion: None,
         },
         sun: SunSpec {
             direction: SunDirection::World(DVec3::from_array(geometry.sun_direction)),

@@ -95,6 +95,7 @@ impl StudyImage {
                 position: self.view.axis() * distance,
                 look_at: LookAt::CenterOfMass,
                 up: self.view.up(),
+                distortion: None,
             },
             sun: SunSpec {
                 direction: SunDirection::PhaseAzimuth {

@@ -3,7 +3,8 @@
 use glam::DVec3;
 use serde::Serialize;
 
-use super::{Invalid, bad, finite, finite_vector, int_in};
+use super::{Invalid, bad, finite, finite_vector, int_in, positive};
+use crate::camera::{Distortion, Lens};
 
 /// Where the camera looks.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -15,7 +16,70 @@ pub enum LookAt {
     CenterOfMass,
 }
 
-/// Pinhole camera (docs/conventions.md §1).
+/// The camera's lens when it is not a pinhole (`camera.distortion`): a distortion model and
+/// the intrinsics it is stated with, each defaulting to the pinhole's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LensSpec {
+    /// The distortion model and its coefficients.
+    pub model: Distortion,
+    /// Focal length along `u`, pixels; default the pinhole's `(W/2) / tan(fov/2)`.
+    pub fx: Option<f64>,
+    /// Focal length along `v`, pixels; default `fx`.
+    pub fy: Option<f64>,
+    /// Skew of the intrinsic matrix, pixels; default 0.
+    pub skew: f64,
+    /// Principal point `(c_x, c_y)`, pixels; default the image centre `(W/2, H/2)`.
+    pub principal_point: Option<[f64; 2]>,
+}
+
+impl LensSpec {
+    /// A lens of `model` with the pinhole's intrinsics.
+    pub fn new(model: Distortion) -> Self {
+        LensSpec {
+            model,
+            fx: None,
+            fy: None,
+            skew: 0.0,
+            principal_point: None,
+        }
+    }
+
+    /// The lens of a `resolution` image whose pinhole focal length is `f_px`.
+    pub fn resolve(&self, resolution: [u32; 2], f_px: f64) -> Lens {
+        let fx = self.fx.unwrap_or(f_px);
+        Lens {
+            fx,
+            fy: self.fy.unwrap_or(fx),
+            skew: self.skew,
+            principal_point: self.principal_point.unwrap_or([
+                f64::from(resolution[0]) / 2.0,
+                f64::from(resolution[1]) / 2.0,
+            ]),
+            distortion: self.model,
+        }
+    }
+
+    /// Checks every value; keys are relative to `camera.distortion`.
+    pub fn validate(&self) -> Result<(), Invalid> {
+        for (name, value) in self.model.coefficients() {
+            finite(name, value)?;
+        }
+        if let Some(fx) = self.fx {
+            positive("fx", fx)?;
+        }
+        if let Some(fy) = self.fy {
+            positive("fy", fy)?;
+        }
+        finite("skew", self.skew)?;
+        if let Some([u, v]) = self.principal_point {
+            finite("principal_point", u)?;
+            finite("principal_point", v)?;
+        }
+        Ok(())
+    }
+}
+
+/// The camera (docs/conventions.md §1): a pinhole, or a pinhole with lens distortion.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct CameraSpec {
     /// Width and height in pixels.
@@ -28,6 +92,8 @@ pub struct CameraSpec {
     pub look_at: LookAt,
     /// Up hint (not parallel to the view direction; need not be unit).
     pub up: DVec3,
+    /// Lens distortion and intrinsics; `None` for the ideal pinhole.
+    pub distortion: Option<LensSpec>,
 }
 
 impl Default for CameraSpec {
@@ -40,6 +106,7 @@ impl Default for CameraSpec {
             position: DVec3::new(0.0, -20.0, 0.0),
             look_at: LookAt::CenterOfMass,
             up: DVec3::Z,
+            distortion: None,
         }
     }
 }
@@ -65,6 +132,10 @@ impl CameraSpec {
                 "fov_deg",
                 format!("must be in (0, 180) degrees, got {}", self.fov_deg),
             );
+        }
+        if let Some(lens) = &self.distortion {
+            lens.validate()
+                .map_err(|(key, message)| (format!("distortion.{key}"), message))?;
         }
         finite_vector("position", self.position)?;
         finite_vector("up", self.up)?;

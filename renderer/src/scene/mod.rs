@@ -28,9 +28,9 @@ use glam::DVec3;
 use serde::Serialize;
 
 pub use crate::sensor::spec as sensor;
-pub use crate::sensor::spec::{BlurSpec, Exposure, ImageFormat, NoiseSpec, SensorSpec};
+pub use crate::sensor::spec::{BlurSpec, Exposure, ImageFormat, NoiseSpec, Response, SensorSpec};
 pub use body::{BodySpec, ShapeSpec};
-pub use camera::{CameraSpec, LookAt};
+pub use camera::{CameraSpec, LensSpec, LookAt};
 pub use settings::{BounceSampling, OutputSpec, RenderSpec};
 pub use sun::{SunDirection, SunSpec};
 

@@ -9,9 +9,9 @@ use glam::DVec3;
 use serde::Deserialize;
 
 use super::{
-    BlurSpec, BodySpec, BounceSampling, CameraSpec, Exposure, ImageFormat, Invalid, LookAt,
-    NoiseSpec, OutputSpec, RenderSpec, SceneSpec, SensorSpec, ShapeSpec, SunDirection, SunSpec,
-    bad,
+    BlurSpec, BodySpec, BounceSampling, CameraSpec, Exposure, ImageFormat, Invalid, LensSpec,
+    LookAt, NoiseSpec, OutputSpec, RenderSpec, Response, SceneSpec, SensorSpec, ShapeSpec,
+    SunDirection, SunSpec, bad,
 };
 use crate::brdf::BrdfSpec;
 
@@ -61,6 +61,146 @@ struct RawCamera {
     look_at: Option<[f64; 3]>,
     look_at_com: Option<bool>,
     up: [f64; 3],
+    distortion: Option<RawDistortion>,
+}
+
+/// `camera.distortion`: the model's name, its coefficients, and optional intrinsics. Which
+/// coefficients a model takes is checked when the model is known (`into_spec`).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDistortion {
+    model: String,
+    k1: Option<f64>,
+    k2: Option<f64>,
+    k3: Option<f64>,
+    k4: Option<f64>,
+    k5: Option<f64>,
+    k6: Option<f64>,
+    p1: Option<f64>,
+    p2: Option<f64>,
+    s1: Option<f64>,
+    s2: Option<f64>,
+    s3: Option<f64>,
+    s4: Option<f64>,
+    e1: Option<f64>,
+    e2: Option<f64>,
+    e3: Option<f64>,
+    e4: Option<f64>,
+    e5: Option<f64>,
+    e6: Option<f64>,
+    fx: Option<f64>,
+    fy: Option<f64>,
+    skew: Option<f64>,
+    principal_point: Option<[f64; 2]>,
+}
+
+impl RawDistortion {
+    /// The lens; every coefficient of the named model is required and no other one allowed.
+    fn into_spec(self) -> Result<LensSpec, Invalid> {
+        use crate::camera::distortion::{Brown, Distortion, OpenCv, Owen};
+        let given = [
+            ("k1", self.k1),
+            ("k2", self.k2),
+            ("k3", self.k3),
+            ("k4", self.k4),
+            ("k5", self.k5),
+            ("k6", self.k6),
+            ("p1", self.p1),
+            ("p2", self.p2),
+            ("s1", self.s1),
+            ("s2", self.s2),
+            ("s3", self.s3),
+            ("s4", self.s4),
+            ("e1", self.e1),
+            ("e2", self.e2),
+            ("e3", self.e3),
+            ("e4", self.e4),
+            ("e5", self.e5),
+            ("e6", self.e6),
+        ];
+        let model = self.model.trim().to_ascii_lowercase();
+        let takes: &[&str] = match model.as_str() {
+            "brown" => &["k1", "k2", "k3", "p1", "p2"],
+            "opencv" => &[
+                "k1", "k2", "k3", "k4", "k5", "k6", "p1", "p2", "s1", "s2", "s3", "s4",
+            ],
+            "owen" => &["e1", "e2", "e3", "e4", "e5", "e6"],
+            _ => {
+                return bad(
+                    "model",
+                    format!(
+                        "unknown distortion model {:?}: expected one of {}",
+                        self.model,
+                        Distortion::MODELS.join(", ")
+                    ),
+                );
+            }
+        };
+        for (name, value) in &given {
+            if value.is_some() && !takes.contains(name) {
+                return bad(
+                    name,
+                    format!(
+                        "is not a coefficient of the {model} model (it takes {})",
+                        takes.join(", ")
+                    ),
+                );
+            }
+        }
+        let get = |name: &str| -> Result<f64, Invalid> {
+            let value = given.iter().find(|(n, _)| *n == name).and_then(|(_, v)| *v);
+            value.map_or_else(
+                || {
+                    bad(
+                        name,
+                        format!(
+                            "missing: the {model} model takes {} (give 0 for a term left out)",
+                            takes.join(", ")
+                        ),
+                    )
+                },
+                Ok,
+            )
+        };
+        let distortion = match model.as_str() {
+            "brown" => Distortion::Brown(Brown {
+                k1: get("k1")?,
+                k2: get("k2")?,
+                k3: get("k3")?,
+                p1: get("p1")?,
+                p2: get("p2")?,
+            }),
+            "opencv" => Distortion::OpenCv(OpenCv {
+                k1: get("k1")?,
+                k2: get("k2")?,
+                k3: get("k3")?,
+                k4: get("k4")?,
+                k5: get("k5")?,
+                k6: get("k6")?,
+                p1: get("p1")?,
+                p2: get("p2")?,
+                s1: get("s1")?,
+                s2: get("s2")?,
+                s3: get("s3")?,
+                s4: get("s4")?,
+            }),
+            _ => Distortion::Owen(Owen {
+                e1: get("e1")?,
+                e2: get("e2")?,
+                e3: get("e3")?,
+                e4: get("e4")?,
+                e5: get("e5")?,
+                e6: get("e6")?,
+            }),
+        };
+        Ok(LensSpec {
+            model: distortion,
+            fx: self.fx,
+            fy: self.fy,
+            skew: self.skew.unwrap_or(0.0),
+            principal_point: self.principal_point,
+        })
+    }
 }
 
 #[derive(Deserialize)]
@@ -145,6 +285,21 @@ struct RawSensor {
     blur: Option<RawBlur>,
     format: Option<String>,
     jpeg_quality: Option<i64>,
+    response: Option<RawResponse>,
+}
+
+/// `sensor.response`: `"linear"`, `"srgb"` or `{ gamma = g }`.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RawResponse {
+    Keyword(String),
+    Gamma(RawGamma),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawGamma {
+    gamma: f64,
 }
 
 #[derive(Deserialize)]
@@ -232,6 +387,11 @@ impl RawCamera {
             position: DVec3::from_array(self.position),
             look_at,
             up: DVec3::from_array(self.up),
+            distortion: self
+                .distortion
+                .map(RawDistortion::into_spec)
+                .transpose()
+                .map_err(prefixed("distortion"))?,
         })
     }
 }
@@ -426,6 +586,22 @@ impl RawSensor {
             noise,
             blur,
             format,
+            response: match self.response {
+                None => Response::Linear,
+                Some(RawResponse::Gamma(g)) => Response::Gamma(g.gamma),
+                Some(RawResponse::Keyword(k)) => match k.trim() {
+                    "linear" => Response::Linear,
+                    "srgb" => Response::Srgb,
+                    other => {
+                        return bad(
+                            "response",
+                            format!(
+                                "must be \"linear\", \"srgb\" or {{ gamma = g }}, got \"{other}\""
+                            ),
+                        );
+                    }
+                },
+            },
         })
     }
 }

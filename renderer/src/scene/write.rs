@@ -16,8 +16,8 @@ use glam::DVec3;
 
 use super::{
     BlurSpec, BodySpec, BounceSampling, CameraSpec, Exposure, ImageFormat, Invalid, LookAt,
-    NoiseSpec, OutputSpec, RenderSpec, SceneSpec, SensorSpec, ShapeSpec, SunDirection, SunSpec,
-    bad,
+    NoiseSpec, OutputSpec, RenderSpec, Response, SceneSpec, SensorSpec, ShapeSpec, SunDirection,
+    SunSpec, bad,
 };
 use crate::brdf::{BrdfSpec, HapkeSpec};
 
@@ -93,6 +93,7 @@ fn write_camera(t: &mut String, camera: &CameraSpec) {
         position,
         look_at,
         up,
+        distortion,
     } = camera;
     let _ = writeln!(t, "\n[camera]");
     let _ = writeln!(t, "resolution = [{width}, {height}]");
@@ -107,6 +108,25 @@ fn write_camera(t: &mut String, camera: &CameraSpec) {
         }
     }
     let _ = writeln!(t, "up = {}", vector(*up));
+    if let Some(lens) = distortion {
+        let mut keys = vec![format!("model = \"{}\"", lens.model.name())];
+        for (name, value) in lens.model.coefficients() {
+            keys.push(format!("{name} = {}", float(value)));
+        }
+        if let Some(fx) = lens.fx {
+            keys.push(format!("fx = {}", float(fx)));
+        }
+        if let Some(fy) = lens.fy {
+            keys.push(format!("fy = {}", float(fy)));
+        }
+        if lens.skew != 0.0 {
+            keys.push(format!("skew = {}", float(lens.skew)));
+        }
+        if let Some([u, v]) = lens.principal_point {
+            keys.push(format!("principal_point = [{}, {}]", float(u), float(v)));
+        }
+        let _ = writeln!(t, "distortion = {{ {} }}", keys.join(", "));
+    }
 }
 
 fn write_sun(t: &mut String, sun: &SunSpec) {
@@ -261,6 +281,7 @@ fn write_sensor(t: &mut String, sensor: &SensorSpec) {
         noise,
         blur,
         format,
+        response,
     } = sensor;
     let _ = writeln!(t, "\n[sensor]");
     let _ = writeln!(t, "bits = {bits}");
@@ -272,6 +293,15 @@ fn write_sensor(t: &mut String, sensor: &SensorSpec) {
     let _ = writeln!(t, "exposure = {exposure}");
     let _ = writeln!(t, "auto_level = {}", float(*auto_level));
     let _ = writeln!(t, "full_well_e = {}", float(*full_well_e));
+    match response {
+        Response::Linear => {}
+        Response::Srgb => {
+            let _ = writeln!(t, "response = \"srgb\"");
+        }
+        Response::Gamma(g) => {
+            let _ = writeln!(t, "response = {{ gamma = {} }}", float(*g));
+        }
+    }
     match format {
         ImageFormat::Png => {
             let _ = writeln!(t, "format = \"png\"");
@@ -400,6 +430,8 @@ mod tests {
 
     #[test]
     fn every_camera_and_sun_round_trips() {
+        use crate::camera::distortion::{Distortion, OpenCv, Owen};
+        use crate::scene::LensSpec;
         for (i, &x) in AWKWARD.iter().enumerate() {
             let camera = CameraSpec {
                 resolution: [17 + i as u32, 65_536],
@@ -411,6 +443,37 @@ mod tests {
                     LookAt::Point(DVec3::new(x, 0.0, -x))
                 },
                 up: DVec3::new(0.0, x, 1.0),
+                distortion: match i % 3 {
+                    0 => None,
+                    1 => Some(LensSpec::new(Distortion::Owen(Owen {
+                        e1: x,
+                        e2: -x,
+                        e3: 1e-17,
+                        e4: 0.0,
+                        e5: x / 3.0,
+                        e6: -0.0,
+                    }))),
+                    _ => Some(LensSpec {
+                        fx: Some(1234.5 + x),
+                        fy: Some(1000.0 / 3.0),
+                        skew: x,
+                        principal_point: Some([x, -x]),
+                        ..LensSpec::new(Distortion::OpenCv(OpenCv {
+                            k1: x,
+                            k2: 0.1,
+                            k3: -x,
+                            k4: 1e-300,
+                            k5: 0.0,
+                            k6: x * x,
+                            p1: 1.0 / 7.0,
+                            p2: -x,
+                            s1: 2.0,
+                            s2: 0.0,
+                            s3: x,
+                            s4: -1e10,
+                        }))
+                    }),
+                },
             };
             let sun = if i % 2 == 0 {
                 SunSpec {
@@ -485,6 +548,11 @@ mod tests {
                         },
                         blur,
                         format,
+                        response: match i % 3 {
+                            0 => Response::Linear,
+                            1 => Response::Srgb,
+                            _ => Response::Gamma(2.2 + 1e-13),
+                        },
                     };
                     let render = RenderSpec {
                         spp: i,

@@ -3,7 +3,9 @@
 //! Radiance (W/(m²·sr)) is blurred by a normalised PSF (dark outside the image), converted to
 //! electrons (`electrons = exposure · radiance`), given Poisson shot noise, Poisson dark
 //! current and Gaussian read noise, then digitised: `DN = round(e / gain)` clipped to
-//! `[0, 2^bits − 1]`, with `gain = full_well_e / (2^bits − 1)`. Noise is seeded per pixel from
+//! `[0, 2^bits − 1]`, with `gain = full_well_e / (2^bits − 1)`; a non-linear response
+//! ([`spec::Response`]) encodes the fraction of full well first: `DN = round(V(e / full_well_e) ·
+//! (2^bits − 1))`. Noise is seeded per pixel from
 //! the scene seed, so it too is independent of the thread count.
 
 pub mod spec;
@@ -14,7 +16,7 @@ use rand_distr::{Distribution, Normal, Poisson};
 use rayon::prelude::*;
 
 use crate::sampling::hash;
-use spec::{BlurSpec, Exposure, SensorSpec};
+use spec::{BlurSpec, Exposure, Response, SensorSpec};
 
 /// A point-spread function sampled on the pixel grid, normalised to sum 1.
 #[derive(Clone, Debug, PartialEq)]
@@ -219,7 +221,12 @@ pub fn expose(
                     e += r.sample(&mut rng);
                 }
             }
-            (e / gain).round().clamp(0.0, full_scale) as u16
+            match spec.response {
+                Response::Linear => (e / gain).round().clamp(0.0, full_scale) as u16,
+                response => (response.encode(e / spec.full_well_e) * full_scale)
+                    .round()
+                    .clamp(0.0, full_scale) as u16,
+            }
         })
         .collect();
     let saturated_pixels = dn.iter().filter(|&&d| d as f64 >= full_scale).count();
@@ -246,6 +253,45 @@ mod tests {
         let mean = v.iter().sum::<f64>() / n;
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
         (mean, var)
+    }
+
+    #[test]
+    fn srgb_and_gamma_responses_follow_their_formulas() {
+        // 20,000 e⁻ per unit radiance into a 20,000 e⁻ well: the fraction of full well is the
+        // radiance. Known sRGB codes: 18 % grey is 118, half is 188 (0.7354·255 = 187.5).
+        let radiance = [0.0f32, 0.002, 0.01, 0.18, 0.5, 0.9, 1.0, 1.5];
+        let sensor = |response| SensorSpec {
+            exposure: Exposure::ElectronsPerRadiance(20_000.0),
+            full_well_e: 20_000.0,
+            response,
+            ..SensorSpec::default()
+        };
+        let dn = |response| expose(&radiance, 8, 1, &sensor(response), 0.0, 0).dn;
+        // sRGB: 12.92·s below 0.0031308, 1.055·s^(1/2.4) − 0.055 above (IEC 61966-2-1).
+        assert_eq!(dn(Response::Srgb), vec![0, 7, 25, 118, 188, 243, 255, 255]);
+        // s^(1/2.2): 0.002 → 0.0593 → 15.1, 0.01 → 0.1233 → 31.4, 0.5 → 0.7297 → 186.1.
+        assert_eq!(
+            dn(Response::Gamma(2.2)),
+            vec![0, 15, 31, 117, 186, 243, 255, 255]
+        );
+        // Both encode; the linear response does not.
+        assert_eq!(dn(Response::Linear)[3], 46);
+        // At 12 bits the same curve, finer: V(0.18)·4095 = 1889.25.
+        let twelve = SensorSpec {
+            bits: 12,
+            ..sensor(Response::Srgb)
+        };
+        assert_eq!(expose(&[0.18], 1, 1, &twelve, 0.0, 0).dn, vec![1889]);
+        // The curve meets itself at the knee (within a code) and is monotone.
+        let below = Response::Srgb.encode(0.003_130_8 - 1e-12);
+        let above = Response::Srgb.encode(0.003_130_8 + 1e-12);
+        assert!((above - below).abs() < 1e-6, "{below} {above}");
+        let mut last = -1.0;
+        for k in 0..=1000 {
+            let v = Response::Srgb.encode(k as f64 / 1000.0);
+            assert!(v > last);
+            last = v;
+        }
     }
 
     fn spec() -> SensorSpec {

@@ -1,7 +1,7 @@
 //! The sensor of a scene (`[sensor]`, docs/conventions.md §4): exposure, ADC, noise, blur and the
 //! encoding of the sensor image.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::check::{Invalid, bad, finite, in_range, int_in, non_negative, positive};
 
@@ -19,6 +19,50 @@ pub enum Exposure {
     /// a study then has the same DN per unit radiance, as a camera with a fixed exposure time
     /// gives, whatever its brightest pixel.
     SunFacing,
+}
+
+/// The sensor's response: how the exposed signal, a fraction `s ∈ [0, 1]` of full well, becomes
+/// the fraction `V` of full-scale DN it is quantised to (`DN = round(V · (2^bits − 1))`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Response {
+    /// `V = s`: DN proportional to radiance (`"linear"`, the default).
+    #[default]
+    Linear,
+    /// The sRGB transfer curve (IEC 61966-2-1), as an 8-bit PNG saved through a display
+    /// transform such as Blender's "Standard" view: `V = 12.92 s` for `s ≤ 0.0031308`, else
+    /// `1.055 s^(1/2.4) − 0.055` (`"srgb"`).
+    Srgb,
+    /// A power-law encoding `V = s^(1/g)` (`{ gamma = g }`; 2.2 is the usual display gamma).
+    Gamma(f64),
+}
+
+impl Response {
+    /// `V`, the encoded fraction of full scale, of the linear fraction `s` of full well
+    /// (clipped to `[0, 1]` first).
+    pub fn encode(&self, s: f64) -> f64 {
+        let s = s.clamp(0.0, 1.0);
+        match *self {
+            Response::Linear => s,
+            Response::Srgb => {
+                if s <= 0.003_130_8 {
+                    12.92 * s
+                } else {
+                    1.055 * s.powf(1.0 / 2.4) - 0.055
+                }
+            }
+            Response::Gamma(g) => s.powf(1.0 / g),
+        }
+    }
+
+    /// The name the sidecar and the scene file use: `linear`, `srgb`, `gamma`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Response::Linear => "linear",
+            Response::Srgb => "srgb",
+            Response::Gamma(_) => "gamma",
+        }
+    }
 }
 
 /// Optical blur applied to radiance before exposure.
@@ -116,6 +160,8 @@ pub struct SensorSpec {
     pub blur: Option<BlurSpec>,
     /// Sensor image encoding.
     pub format: ImageFormat,
+    /// The response applied after exposure and noise, before quantisation.
+    pub response: Response,
 }
 
 impl Default for SensorSpec {
@@ -130,6 +176,7 @@ impl Default for SensorSpec {
             noise: NoiseSpec::default(),
             blur: None,
             format: ImageFormat::Png,
+            response: Response::Linear,
         }
     }
 }
@@ -145,6 +192,9 @@ impl SensorSpec {
         in_range("auto_level", self.auto_level, 1e-6, 1.0)?;
         positive("full_well_e", self.full_well_e)?;
         self.noise.validate()?;
+        if let Response::Gamma(g) = self.response {
+            in_range("response.gamma", g, 0.1, 10.0)?;
+        }
         if let Some(b) = &self.blur {
             b.validate()?;
         }
