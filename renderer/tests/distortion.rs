@@ -14,7 +14,7 @@ use renderer::scene::{CameraSpec, LensSpec, LookAt, SceneSpec, SunSpec};
 use renderer::sidecar::Sidecar;
 use renderer::world::World;
 
-/// A strongly distorted narrow-angle lens of each model (about a pixel at the corners of a
+/// A strongly distorted narrow-angle lens of each model (2–4 px at the corners of a
 /// 10° frame, so that a wrong inverse shows).
 fn lenses() -> Vec<LensSpec> {
     vec![
