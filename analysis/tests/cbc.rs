@@ -10,8 +10,9 @@ use analysis::methods::{Context, Estimate, Method, Options, by_name};
 use analysis::sidecar::{Sidecar, SidecarExt};
 use analysis::{Image, Refusal};
 use glam::DVec3;
+use renderer::camera::distortion::{Brown, Distortion};
 use renderer::render::{RenderOptions, render_in_memory};
-use renderer::scene::{CameraSpec, LookAt, SceneSpec, SunSpec};
+use renderer::scene::{CameraSpec, LensSpec, LookAt, SceneSpec, SunSpec};
 use renderer::world::World;
 
 fn shape(name: &str) -> PathBuf {
@@ -24,11 +25,24 @@ fn shape(name: &str) -> PathBuf {
 /// at `phase_deg`, direct light and one bounce, Lambertian; the camera looks at `look_at`
 /// (the centre of mass when `None`). Returns the sensor image and its sidecar.
 fn render(name: &str, axis: DVec3, phase_deg: f64, look_at: Option<DVec3>) -> (Image, Sidecar) {
+    render_through(name, axis, 12.0, phase_deg, look_at, None)
+}
+
+/// [`render`] from `distance` bounding radii, through the lens `lens` (`None`: the pinhole).
+fn render_through(
+    name: &str,
+    axis: DVec3,
+    distance: f64,
+    phase_deg: f64,
+    look_at: Option<DVec3>,
+    lens: Option<LensSpec>,
+) -> (Image, Sidecar) {
     let model = ShapeModel::load(&shape(name)).unwrap();
     let radius = model.mesh.max_distance_from(model.centroid);
-    let mut camera = CameraSpec::at(model.centroid + axis.normalize() * 12.0 * radius);
+    let mut camera = CameraSpec::at(model.centroid + axis.normalize() * distance * radius);
     camera.resolution = [512, 512];
     camera.look_at = look_at.map_or(LookAt::CenterOfMass, LookAt::Point);
+    camera.distortion = lens;
     camera.up = if axis.normalize().z.abs() > 0.9 {
         DVec3::Y
     } else {
@@ -103,6 +117,45 @@ fn the_true_model_at_the_exact_geometry_gives_the_centre_of_mass() {
             cob.cee(com)
         );
     }
+}
+
+/// Through a lens with distortion the template is imaged through the same lens: off the
+/// optical axis, where the lens moves the body by pixels, CbC still finds the (distorted)
+/// projection of the centre of mass; a pinhole template misses it.
+#[test]
+fn a_lensed_image_is_matched_through_its_lens() {
+    let model = ShapeModel::load(&shape("itokawa")).unwrap();
+    let radius = model.mesh.max_distance_from(model.centroid);
+    // From 30 radii, the body half-way to the frame's corner, under strong barrel distortion.
+    let aside = model.centroid + DVec3::new(0.0, 0.85 * radius, -0.85 * radius);
+    let lens = LensSpec::new(Distortion::Brown(Brown {
+        k1: -8.0,
+        k2: 0.0,
+        k3: 0.0,
+        p1: 0.0,
+        p2: 0.0,
+    }));
+    let axis = DVec3::new(1.0, 0.2, 0.1);
+    let (image, sidecar) = render_through("itokawa", axis, 30.0, 30.0, Some(aside), Some(lens));
+    let com = sidecar.com_px.unwrap();
+    let pinhole = sidecar.com_px_pinhole.unwrap();
+    let moved = (com[0] - pinhole[0]).hypot(com[1] - pinhole[1]);
+    assert!(moved > 1.0, "the lens moves the centre by {moved} px only");
+    let ctx = context(&sidecar, prior("itokawa"));
+    assert!(ctx.scene.as_ref().unwrap().lens.is_some());
+    let cee = estimate(&image, &ctx).cee(com);
+    assert!(cee < 0.15, "through the lens: CEE {cee} px");
+    let mut flat = (**ctx.scene.as_ref().unwrap()).clone();
+    flat.lens = None;
+    let pinhole_ctx = Context {
+        scene: Some(Arc::new(flat)),
+        ..ctx.clone()
+    };
+    let missed = estimate(&image, &pinhole_ctx).cee(com);
+    assert!(
+        missed > 4.0 * cee.max(0.05),
+        "a pinhole template: CEE {missed} px"
+    );
 }
 
 #[test]

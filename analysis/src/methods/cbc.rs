@@ -54,10 +54,11 @@ use std::sync::{Arc, Mutex};
 
 use glam::{DMat3, DVec3};
 use renderer::brdf::BrdfSpec;
+use renderer::camera::Lens;
 use renderer::geometry::{MeshReport, TriMesh};
 use renderer::integrator::{Layers, render};
 use renderer::scene::{
-    BodySpec, CameraSpec, LookAt, RenderSpec, SceneSpec, ShapeSpec, SunDirection, SunSpec,
+    BodySpec, CameraSpec, LensSpec, LookAt, RenderSpec, SceneSpec, ShapeSpec, SunDirection, SunSpec,
 };
 use renderer::world::World;
 use serde::Serialize;
@@ -301,6 +302,11 @@ pub struct SceneGeometry {
     pub attitude: [[f64; 3]; 3],
     /// The a-priori centre of mass, world frame.
     pub com_world: [f64; 3],
+    /// The camera's lens (intrinsics and distortion) when it has one: the template is imaged
+    /// through the same lens, so that it has the image's distortion. Left out of the template's
+    /// key for a pinhole camera.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lens: Option<Lens>,
 }
 
 impl SceneGeometry {
@@ -329,6 +335,7 @@ impl SceneGeometry {
                 .attitude
                 .ok_or_else(|| missing("model.attitude (the body's attitude)"))?,
             com_world: sidecar.com_world.ok_or_else(|| missing("com_world"))?,
+            lens: sidecar.lens,
         })
     }
 
@@ -495,7 +502,13 @@ fn render_template(
             position: camera,
             look_at: LookAt::Point(DVec3::from_array(geometry.look_at)),
             up: DVec3::from_array(geometry.up),
-            distortion: None,
+            distortion: geometry.lens.map(|lens| LensSpec {
+                model: lens.distortion,
+                fx: Some(lens.fx),
+                fy: Some(lens.fy),
+                skew: lens.skew,
+                principal_point: Some(lens.principal_point),
+            }),
         },
         sun: SunSpec {
             direction: SunDirection::World(DVec3::from_array(geometry.sun_direction)),
