@@ -41,6 +41,10 @@ pub enum AnalysisError {
         key: String,
         message: String,
     },
+    /// A method selector file (`selector.json`) is malformed, not a selector, or names methods
+    /// this build does not know at the version it was trained with.
+    #[error("{path}: bad selector: {message}")]
+    Selector { path: PathBuf, message: String },
     /// An output (table, record, plot, report) could not be encoded.
     #[error("{path}: cannot write output: {message}")]
     Output { path: PathBuf, message: String },
@@ -87,6 +91,7 @@ impl AnalysisError {
             Self::Sidecar { .. } => "sidecar",
             Self::Invalid(_) => "invalid",
             Self::SpecSyntax { .. } | Self::Spec { .. } => "spec",
+            Self::Selector { .. } => "selector",
             Self::Output { .. } => "output",
             Self::Render(_) => "render",
             Self::Refused(r) => r.code(),
@@ -172,11 +177,16 @@ pub enum Refusal {
     #[serde(rename = "template_off_image")]
     #[error("the shape model's template at the a-priori geometry is not inside the frame")]
     TemplateOffImage,
+    /// The method chooses another from the image's shape features and no selector was given
+    /// (`auto`).
+    #[serde(rename = "no_selector")]
+    #[error("no selector given: auto chooses its method with one (--selector FILE)")]
+    NoSelector,
 }
 
 impl Refusal {
     /// Every refusal, in declaration order (for tables and tests).
-    pub const ALL: [Refusal; 15] = [
+    pub const ALL: [Refusal; 16] = [
         Self::Blank,
         Self::Saturated,
         Self::TouchesBorder,
@@ -192,6 +202,7 @@ impl Refusal {
         Self::NoShapeModel,
         Self::NoGeometry,
         Self::TemplateOffImage,
+        Self::NoSelector,
     ];
 
     /// A short stable snake_case code (`blank`, `saturated`, `border`, ...), for tables; the
@@ -213,6 +224,7 @@ impl Refusal {
             Self::NoShapeModel => "no_shape_model",
             Self::NoGeometry => "no_geometry",
             Self::TemplateOffImage => "template_off_image",
+            Self::NoSelector => "no_selector",
         }
     }
 

@@ -17,6 +17,7 @@ pub mod ncc;
 pub mod overlay;
 pub mod result;
 pub mod segment;
+pub mod selection;
 pub mod sidecar;
 pub mod simd;
 pub mod sphere;

@@ -124,6 +124,8 @@ mod tests {
             error_code: None,
             background: None,
             seconds: 0.0,
+            chosen_method: None,
+            predicted_cell: None,
         };
         let out = render_overlay(&img, &[r], Some([40.5, 10.5]));
         assert_eq!(*out.get_pixel(20, 30), RED);

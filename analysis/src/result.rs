@@ -26,6 +26,13 @@ pub struct MethodResult {
     pub background: Option<f64>,
     /// Wall time of the method on this image (not in §6; 0 when it did not run).
     pub seconds: f64,
+    /// For `auto` and `auto-all`: the method the selector chose, whose estimate this is (not in
+    /// §6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chosen_method: Option<String>,
+    /// For `auto` and `auto-all`: the cube cell the selector predicted, `l-r-c` (not in §6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predicted_cell: Option<String>,
 }
 
 impl MethodResult {
@@ -50,6 +57,8 @@ impl MethodResult {
             error_code: None,
             background: None,
             seconds,
+            chosen_method: None,
+            predicted_cell: None,
         };
         match outcome {
             Ok(e) => {

@@ -1,7 +1,8 @@
 //! `study run` end to end, on the real shape models the project carries, in its `--quick` form:
 //! every row present, refusals as data, the true centre at the image centre, the final cube as
 //! the argmin of the mean CEE, resuming after a kill without rendering anything twice, and a
-//! changed spec redoing exactly what it changes.
+//! changed spec redoing exactly what it changes; the selection methods' rows are their chosen
+//! methods', judged without the image's base models, and `analyze --selector` chooses alike.
 
 use std::process::Command;
 
@@ -129,6 +130,7 @@ fn quick_study_is_complete_consistent_and_resumes() {
     }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("data:image/png;base64,"));
+    selection_is_the_chosen_methods_and_reloads(&out, &rows);
 
     // Run again: nothing to render, nothing to estimate.
     let again = run_study(&spec, &spec_path, &opts, &|_| {}).unwrap();
@@ -186,4 +188,120 @@ fn bad_arguments_are_clear_errors() {
     let (ok, e) = run(&["/nope.toml", "--out", out]);
     assert!(!ok && e.contains("/nope.toml"), "{e}");
     assert!(!e.contains("panicked"), "{e}");
+}
+
+/// `auto` and `auto-all`: every row is the chosen method's on that image, bit for bit; the cell
+/// predicted is never a model sharing a base with the image's (every model here is a base, so
+/// never its own); the saved selectors load, and `analyze --selector` makes the same choice as
+/// the selector does and gives the chosen method's estimate.
+fn selection_is_the_chosen_methods_and_reloads(
+    out: &std::path::Path,
+    rows: &[analysis::study::table::Row],
+) {
+    use analysis::methods;
+    use analysis::selection::{Selector, ShapeFeatures};
+    let version = |m: &str| methods::entry(m).map(|e| e.version);
+    let mut judged = 0;
+    for row in rows.iter().filter(|r| methods::is_selection(&r.method)) {
+        let sel = row.selection.as_ref().expect("selection record");
+        let chosen = sel.chosen_method.as_deref().expect("a method was chosen");
+        let theirs = rows
+            .iter()
+            .find(|r| r.coords == row.coords && r.view == row.view && r.method == chosen)
+            .unwrap();
+        assert_eq!(
+            row.cee_px.map(f64::to_bits),
+            theirs.cee_px.map(f64::to_bits)
+        );
+        assert_eq!(
+            (row.u, row.v, &row.refusal),
+            (theirs.u, theirs.v, &theirs.refusal)
+        );
+        if row.method == "auto" {
+            assert!(
+                ["cob", "iwc", "cls-bin", "ef"].contains(&chosen),
+                "{chosen}"
+            );
+        }
+        assert_ne!(
+            sel.predicted_cell.as_deref(),
+            Some(row.model.as_str()),
+            "{row:?}"
+        );
+        judged += 1;
+    }
+    assert_eq!(judged, 2 * 3 * only().len());
+    for file in [
+        "selection.json",
+        "features.csv",
+        "plots/selection.png",
+        "selector-all.json",
+    ] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    let selector = Selector::load(&out.join("selector.json"), version).unwrap();
+    assert_eq!(selector.examples.len(), 3 * only().len());
+
+    // `analyze --methods auto --selector`: the selector's choice, and that method's estimate.
+    let image = out.join("renders/9-5-5_x.png");
+    let analyze = env!("CARGO_BIN_EXE_analyze");
+    let output = Command::new(analyze)
+        .arg(&image)
+        .args([
+            "--methods",
+            "auto,cob,iwc,cls-bin,ef",
+            "--json",
+            "--selector",
+        ])
+        .arg(out.join("selector.json"))
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let results: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let by_method = |m: &str| {
+        results
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["method"] == m)
+            .unwrap()
+            .clone()
+    };
+    let auto = by_method("auto");
+    let features = ShapeFeatures::of(&analysis::read_image(&image).unwrap()).unwrap();
+    let expected = selector.choose(&features);
+    assert_eq!(auto["chosen_method"], expected.method.as_str());
+    let cell = expected.predicted_cell;
+    assert_eq!(
+        auto["predicted_cell"],
+        format!("{}-{}-{}", cell[0], cell[1], cell[2])
+    );
+    let theirs = by_method(&expected.method);
+    assert_eq!(
+        (&auto["u"], &auto["v"], &auto["cee_px"]),
+        (&theirs["u"], &theirs["v"], &theirs["cee_px"])
+    );
+
+    // Without a selector, or with a file that is not one, a clear error naming it.
+    let bad = |extra: &[&std::ffi::OsStr]| {
+        let o = Command::new(analyze)
+            .arg(&image)
+            .args(["--methods", "auto"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    assert!(bad(&[]).contains("--selector"));
+    let not_one = out.join("final_cube.json");
+    let e = bad(&["--selector".as_ref(), not_one.as_os_str()]);
+    assert!(
+        e.contains("final_cube.json") && e.contains("not a selector file"),
+        "{e}"
+    );
 }

@@ -47,6 +47,8 @@ RESULT_COLUMNS: dict[str, str] = {
     "bounding_radius_px": "float64",
     "refusal": "string",
     "refusal_message": "string",
+    "chosen_method": "string",
+    "predicted_cell": "string",
 }
 
 
@@ -185,6 +187,27 @@ class Study:
             raise StudyError(f"{path}: {e.strerror}") from None
         except json.JSONDecodeError as e:
             raise StudyError(f"{path}: not valid JSON: {e}") from None
+
+    @property
+    def features(self) -> "pd.DataFrame":
+        """The shape features of every image (``features.csv``: ``model``, ``view``, ``layer``,
+        ``row``, ``column`` and one float64 column per feature), written when the study runs
+        ``auto`` or ``auto-all``."""
+        import pandas as pd  # type: ignore[import-untyped]
+
+        path = self.out / "features.csv"
+        if not path.is_file():
+            raise StudyError(f"{path}: no features (the study ran no selection method)")
+        return pd.read_csv(path, dtype={"model": "string", "view": "string"})
+
+    @property
+    def selection(self) -> list[dict[str, Any]]:
+        """The evaluation of ``auto`` and ``auto-all`` (``selection.json``): per method, each
+        contender's figures per layer and overall, the confusion table and the choices."""
+        path = self.out / "selection.json"
+        if not path.is_file():
+            raise StudyError(f"{path}: no selection evaluation (the study ran no selection method)")
+        return self._json("selection.json")
 
     @property
     def methods(self) -> list[str]:

@@ -56,6 +56,20 @@ def test_error_cube_and_final_cube(quick: shapecube.study.Study) -> None:
         quick.error_cube("nope")
 
 
+def test_selection_rows_are_the_chosen_methods(quick: shapecube.study.Study) -> None:
+    r = quick.results
+    auto = r[r["method"] == "auto"]
+    assert len(auto) == 6 and auto["chosen_method"].notna().all()
+    for _, row in auto.iterrows():
+        chosen = r[(r["model"] == row["model"]) & (r["view"] == row["view"]) & (r["method"] == row["chosen_method"])]
+        assert chosen["cee_px"].item() == row["cee_px"]
+        # Leave-one-base-out: both models are bases, so each is judged by the other.
+        assert row["predicted_cell"] != row["model"]
+    features = quick.features
+    assert len(features) == 6 and (features["elongation"] >= 1.0).all()
+    assert {e["method"] for e in quick.selection} == {"auto", "auto-all"}
+
+
 def test_image_is_the_render(quick: shapecube.study.Study) -> None:
     names = quick.image_names()
     assert "1-5-5_x" in names

@@ -8,6 +8,10 @@
 //! image's recorded geometry (camera, Sun, attitude: the sidecar must record them), with the
 //! a-priori errors and the template's BRDF of the `--cbc-*` options.
 //!
+//! `--methods auto --selector FILE` classifies each image's shape from its features and runs the
+//! method the selector (a study's `selector.json`) chooses for it; the result names the method
+//! chosen and the cube cell predicted (`chosen_method`, `predicted_cell`).
+//!
 //! `--undistort` moves each estimate through the inverse of the lens model the sidecar records
 //! (docs/conventions.md §1) to where a pinhole with the same intrinsics would image it, and
 //! states its error against the sidecar's `com_px_pinhole`: the estimates and errors are then
@@ -23,10 +27,13 @@ use clap::Parser;
 use rayon::prelude::*;
 
 use analysis::AnalysisError;
+use analysis::methods::auto::Auto;
 use analysis::methods::cbc::{ShapeModel, ShapePrior, Substitute};
 use analysis::methods::{self, Context, DEFAULT_METHODS, Method, Options, REGISTRY};
 use analysis::overlay::write_overlay;
 use analysis::result::MethodResult;
+use analysis::selection::Selector;
+use analysis::selection::selector::cell_name;
 use analysis::sidecar::{Sidecar, SidecarExt};
 use analysis::{Lighting, read_image};
 
@@ -37,7 +44,7 @@ use analysis::{Lighting, read_image};
     about = "Estimate a small body's centre in images with CoB, IWC, CLS, EF and (given its shape model) CbC",
     after_help = "Methods (--list-methods describes them): cob, cob-raw, iwc, iwc-raw, cls, \
                   cls-bin, ef, ef-algebraic, ef-trim, cob-pc, iwc-pc, cob-pc-ls, iwc-pc-ls, cbc \
-                  (with --shape-model).\n\
+                  (with --shape-model), auto and auto-all (with --selector).\n\
                   A method that cannot estimate reports an `error` and its `error_code`, and no \
                   numbers; the exit status is non-zero only when an image or sidecar cannot be read."
 )]
@@ -97,6 +104,10 @@ struct Args {
     /// ellipsoid of its inertia, about its centre of mass.
     #[arg(long, value_enum)]
     cbc_substitute: Option<SubstituteArg>,
+    /// The selector `auto` and `auto-all` choose their method with: a study's `selector.json`
+    /// (or `selector-all.json`).
+    #[arg(long, value_name = "FILE")]
+    selector: Option<PathBuf>,
     /// Map each estimate through the inverse of the sidecar's lens model and state its error
     /// against the pinhole projection of the centre of mass (`com_px_pinhole`): results in the
     /// undistorted frame. A pinhole camera's estimates are unchanged.
@@ -146,6 +157,7 @@ fn run() -> Result<()> {
         .map(|name| methods::by_name(name.trim(), &options))
         .collect::<Result<_, _>>()?;
     let shape = shape_prior(&args)?;
+    let selector = selector(&args, &methods)?;
     if let Some(dir) = &args.overlay {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create overlay directory {}", dir.display()))?;
@@ -153,7 +165,7 @@ fn run() -> Result<()> {
     let outcomes: Vec<ImageOutcome> = args
         .images
         .par_iter()
-        .map(|path| analyse(path, &methods, &args, shape.as_ref()))
+        .map(|path| analyse(path, &methods, &args, shape.as_ref(), selector.as_ref()))
         .collect();
 
     let results: Vec<&MethodResult> = outcomes.iter().flat_map(|o| &o.results).collect();
@@ -173,6 +185,15 @@ fn run() -> Result<()> {
         }
     } else if args.csv {
         let mut table = MethodResult::csv_table();
+        if selector.is_some() {
+            table = table
+                .column("chosen_method", |r| {
+                    r.chosen_method.clone().unwrap_or_default()
+                })
+                .column("predicted_cell", |r| {
+                    r.predicted_cell.clone().unwrap_or_default()
+                });
+        }
         if args.undistort {
             table = table.column("frame", |_| UNDISTORTED_FRAME.to_string());
         }
@@ -234,6 +255,26 @@ fn shape_prior(args: &Args) -> Result<Option<Arc<ShapePrior>>> {
     Ok(Some(Arc::new(prior)))
 }
 
+/// The `--selector` file, read and checked, when a selection method runs; an error when one
+/// runs without it.
+fn selector(args: &Args, methods: &[Box<dyn Method>]) -> Result<Option<Arc<Selector>>> {
+    let selecting = methods.iter().any(|m| methods::is_selection(m.name()));
+    match (&args.selector, selecting) {
+        (None, true) => {
+            bail!("--methods auto / auto-all need --selector FILE (a study's selector.json)")
+        }
+        (Some(path), _) => {
+            let s = Selector::load(path, |m| methods::entry(m).map(|e| e.version))?;
+            Ok(Some(Arc::new(s)))
+        }
+        (None, false) => Ok(None),
+    }
+}
+
+/// The largest difference between the image's phase angle and the selector's training phase,
+/// degrees, at which the selector still applies.
+const SELECTOR_PHASE_TOLERANCE_DEG: f64 = 1.0;
+
 /// Whether `method` renders the body at the image's geometry (and so needs it).
 fn needs_geometry(method: &dyn Method) -> bool {
     methods::uses_shape_model(method.name())
@@ -244,6 +285,7 @@ fn analyse(
     methods: &[Box<dyn Method>],
     args: &Args,
     shape: Option<&Arc<ShapePrior>>,
+    selector: Option<&Arc<Selector>>,
 ) -> ImageOutcome {
     let name = path.display().to_string();
     let failure = |error: AnalysisError| ImageOutcome {
@@ -289,6 +331,19 @@ fn analyse(
     }
     ctx.f_px = args.f_px.or(ctx.f_px);
     ctx.body_radius = args.body_radius.or(ctx.body_radius);
+    ctx.selector = selector.cloned();
+    // A selector's final cube holds at the phase angle it was trained at.
+    let selector_error = selector.and_then(|s| {
+        let phase = ctx.lighting.map(|l| l.phase_deg)?;
+        let trained = s.trained_on.phase_deg;
+        ((phase - trained).abs() > SELECTOR_PHASE_TOLERANCE_DEG).then(|| {
+            AnalysisError::Invalid(format!(
+                "the image's phase angle is {phase:.1}°, the selector was trained at {trained:.1}° \
+             (study {:?}): its choices do not hold here",
+                s.trained_on.study
+            ))
+        })
+    });
     let ctx: Context = ctx;
     let results: Vec<MethodResult> = methods
         .iter()
@@ -299,13 +354,23 @@ fn analyse(
             {
                 return MethodResult::failed(&name, m.name(), e);
             }
+            let selecting = methods::is_selection(m.name());
+            if let Some(e) = selector_error.as_ref().filter(|_| selecting) {
+                return MethodResult::failed(&name, m.name(), e);
+            }
             let start = Instant::now();
             let outcome = m.estimate(&image, &ctx);
             let seconds = start.elapsed().as_secs_f64();
-            if args.undistort {
-                return undistorted_result(&name, m.name(), outcome, &ctx, &sidecar, seconds);
+            let mut result = if args.undistort {
+                undistorted_result(&name, m.name(), outcome, &ctx, &sidecar, seconds)
+            } else {
+                MethodResult::new(&name, m.name(), &outcome, &ctx, sidecar.com_px, seconds)
+            };
+            if selecting && let Some(Ok(choice)) = selector.map(|s| Auto::choose(&image, s)) {
+                result.chosen_method = Some(choice.method);
+                result.predicted_cell = Some(cell_name(choice.predicted_cell));
             }
-            MethodResult::new(&name, m.name(), &outcome, &ctx, sidecar.com_px, seconds)
+            result
         })
         .collect();
     if let Some(dir) = &args.overlay {
@@ -374,7 +439,7 @@ fn print_table(results: &[&MethodResult]) {
         .unwrap_or(5)
         .max(5);
     println!(
-        "{:width$}  {:12}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8}  error",
+        "{:width$}  {:12}  {:>10}  {:>10}  {:>9}  {:>11}  {:>8}  {:>8}  error / note",
         "image", "method", "u", "v", "radius_px", "range", "cee_px", "seconds"
     );
     for r in results {
@@ -388,7 +453,11 @@ fn print_table(results: &[&MethodResult]) {
             num(r.range, 4),
             num(r.cee_px, 3),
             r.seconds,
-            r.error.as_deref().unwrap_or("")
+            match (&r.chosen_method, &r.predicted_cell, &r.error) {
+                (_, _, Some(e)) => e.clone(),
+                (Some(m), Some(c), None) => format!("chose {m} (predicted cell {c})"),
+                _ => String::new(),
+            }
         );
     }
 }

@@ -20,6 +20,8 @@
 //! | `cob-pc-ls`    | variant | CoB minus a Lommel–Seeliger sphere's phase offset               |
 //! | `iwc-pc-ls`    | variant | IWC minus a Lommel–Seeliger sphere's phase offset               |
 //! | `cbc`          | variant | correlation with a render of an assumed shape model ([`cbc`])   |
+//! | `auto`         | variant | the method a selector picks from the image's shape ([`auto`])   |
+//! | `auto-all`     | variant | the same, trained in a study over every method it runs          |
 //!
 //! Every method is cheap to construct, `Send + Sync`, and may be called from many threads at once
 //! (CLS keeps its template spectra in a shared cache). What several methods derive from the same
@@ -33,6 +35,7 @@ use crate::image_io::Image;
 use crate::lighting::Lighting;
 use phase_correction::{PhaseCorrected, Photometry};
 
+pub mod auto;
 pub mod cbc;
 pub mod cls;
 pub mod cob;
@@ -55,6 +58,8 @@ pub struct Context {
     pub scene: Option<Arc<cbc::SceneGeometry>>,
     /// The assumed shape model and the a-priori errors (CbC).
     pub shape: Option<Arc<cbc::ShapePrior>>,
+    /// The selector that picks the method from the image's shape (`auto`).
+    pub selector: Option<Arc<crate::selection::Selector>>,
 }
 
 /// A method's answer for one image, in image coordinates (docs/conventions.md §1).
@@ -243,6 +248,20 @@ pub const REGISTRY: &[Entry] = &[
         version: 1,
         make: |_| Box::new(cbc::Cbc::new()),
     },
+    Entry {
+        name: "auto",
+        description: "the method a selector picks from the image's shape features (paper's four)",
+        paper: false,
+        version: 1,
+        make: |_| Box::new(auto::Auto::new("auto")),
+    },
+    Entry {
+        name: "auto-all",
+        description: "the method a selector picks from the image's shape features (all methods)",
+        paper: false,
+        version: 1,
+        make: |_| Box::new(auto::Auto::new("auto-all")),
+    },
 ];
 
 /// The methods `analyze` runs when none are named.
@@ -252,6 +271,12 @@ pub const DEFAULT_METHODS: &[&str] = &["cob", "iwc", "cls", "ef"];
 /// geometry in its [`Context`] (CbC).
 pub fn uses_shape_model(name: &str) -> bool {
     name == "cbc"
+}
+
+/// Whether the method `name` chooses another from the image (`auto`, `auto-all`): it needs a
+/// selector in its [`Context`], and a study evaluates it after every other method has run.
+pub fn is_selection(name: &str) -> bool {
+    name == "auto" || name == "auto-all"
 }
 
 /// The registry entry called `name`.

@@ -13,17 +13,22 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::images::StudyImage;
-use super::table::Row;
+use super::table::{Row, RowSelection};
 use crate::atomic_write;
-use crate::error::{AnalysisError, Result};
+use crate::error::{AnalysisError, Refusal, Result};
 use crate::image_io::read_image;
 use crate::methods::cbc::{ShapeModel, ShapePrior};
 use crate::methods::{self, Method};
+use crate::selection::ShapeFeatures;
 use crate::sidecar::{Sidecar, SidecarExt};
 
 /// Bump when the rows' schema or the way every method is called changes; a single method's
 /// change bumps its own `version` in the method registry instead.
 pub const METHODS_VERSION: u32 = 1;
+
+/// The refusal code of a selection method's row before the study's selection stage has
+/// chosen its method.
+pub const NOT_EVALUATED: &str = "not_evaluated";
 
 /// The cache file of one image.
 #[derive(Debug, Serialize, Deserialize)]
@@ -164,7 +169,13 @@ pub fn analyse(
             }
             computed += 1;
             let t0 = Instant::now();
-            let estimate = m.estimate(&image, &ctx);
+            // A selection method is evaluated once every image's methods have run
+            // (`study::selection`); here it records the image's shape features.
+            let (estimate, features) = if methods::is_selection(m.name()) {
+                (Err(Refusal::NoSelector), Some(ShapeFeatures::of(&image)))
+            } else {
+                (m.estimate(&image, &ctx), None)
+            };
             let seconds = t0.elapsed().as_secs_f64();
             let model = &job.model;
             let mut row = Row {
@@ -188,6 +199,7 @@ pub fn analyse(
                 seconds,
                 refusal: None,
                 refusal_message: None,
+                selection: None,
             };
             match estimate {
                 Ok(e) => {
@@ -203,6 +215,24 @@ pub fn analyse(
                     row.refusal = Some(refusal.code().to_string());
                     row.refusal_message = Some(refusal.to_string());
                 }
+            }
+            if let Some(features) = features {
+                if let Err(refusal) = &features {
+                    row.refusal = Some(refusal.code().to_string());
+                    row.refusal_message = Some(refusal.to_string());
+                } else {
+                    row.refusal = Some(NOT_EVALUATED.into());
+                    row.refusal_message = Some(
+                        "chosen by the study's selection stage, once every image's methods have run"
+                            .into(),
+                    );
+                }
+                row.selection = Some(RowSelection {
+                    features: features.ok(),
+                    chosen_method: None,
+                    predicted_cell: None,
+                    nearest: None,
+                });
             }
             row
         })

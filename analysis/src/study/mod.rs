@@ -3,8 +3,8 @@
 //! Data flows one way: the [`spec`] (with its [`render_plan`] and [`sweep_spec`]) → the
 //! [`cube`] (normalised and morphed models) → one scene per model and [`view`], rendered into
 //! the image store ([`images`]) → the centroiding methods ([`estimates`]) → the results
-//! [`table`], the error and final cubes ([`error_cubes`]) and their CSV [`export`], [`plots`]
-//! and the [`report`].
+//! [`table`], the evaluation of the selection methods ([`selection`]), the error and final
+//! cubes ([`error_cubes`]) and their CSV [`export`], [`plots`] and the [`report`].
 //! The value types a run passes along ([`options`], [`outcome`], [`results`],
 //! [`sweep_results`]) sit below the stages; the [`executor`] renders and analyses a list of
 //! images; [`run`] and [`sweep`] drive it (a sweep runs one study per value of a swept
@@ -29,6 +29,7 @@ pub mod report;
 pub mod results;
 pub mod run;
 pub mod scene_files;
+pub mod selection;
 pub mod shard;
 pub mod spec;
 pub mod stale;

@@ -7,6 +7,8 @@
 //!   layer slices (row × column grids, empty where the cube has no model);
 //! - `cee_by_layer`: per method, box plots of the CEE of every view of the models of each layer
 //!   (box: quartiles; line: median; whiskers: min and max);
+//! - `selection`: per selection method (`auto`, `auto-all`), the mean CEE per layer and over
+//!   all images of both selection rules, the oracle and every fixed candidate (log scale);
 //! - `contact_sheet.png`: renders of up to 15 models (the bases first) in every view, with each
 //!   method's estimate (coloured dots) and the truth (white cross);
 //! - a sweep's `sweep_<parameter>`: per layer, each method's median CEE (as a percentage of the
@@ -25,6 +27,7 @@ use plotters::prelude::*;
 use super::cube::RecordKind;
 use super::error_cubes::{CubeCell, ErrorCube, FinalCell};
 use super::results::StudyResults;
+use super::selection::SelectionEvaluation;
 use super::sweep_results::{SummaryRow, SweepResults};
 use super::table::Row;
 use super::view::View;
@@ -403,6 +406,89 @@ fn box_plots<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The selection figure: one panel per evaluation, grouped bars of each contender's mean CEE
+/// per group of images.
+fn selection_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    evaluations: &[SelectionEvaluation],
+) -> DrawResult<DB> {
+    root.fill(&WHITE)?;
+    let (head, rest) = root.split_vertically(40);
+    head.titled(
+        "Method selection from the image (leave-one-base-out): mean CEE per layer",
+        ("sans-serif", 22),
+    )?;
+    for (eval, area) in evaluations
+        .iter()
+        .zip(rest.split_evenly((evaluations.len().max(1), 1)))
+    {
+        let names: Vec<&str> = eval.groups[0]
+            .scores
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect();
+        let values = eval
+            .groups
+            .iter()
+            .flat_map(|g| g.scores.iter().filter_map(|s| s.mean_px));
+        let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+        let (lo, hi) = ((lo.max(1e-3) / 1.5).min(0.1), (hi * 1.5).max(1.0));
+        let groups = eval.groups.len();
+        let mut chart = ChartBuilder::on(&area)
+            .caption(
+                format!(
+                    "{} (candidates: {})",
+                    eval.method,
+                    eval.candidates.join(", ")
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..groups as f64, (lo..hi).log_scale())?;
+        let labels: Vec<String> = eval.groups.iter().map(|g| g.group.clone()).collect();
+        chart
+            .configure_mesh()
+            .x_labels(groups)
+            .x_label_formatter(&|x| {
+                let k = x.floor() as usize;
+                labels.get(k).cloned().unwrap_or_default()
+            })
+            .disable_x_mesh()
+            .y_desc("mean CEE (px)")
+            .label_style(("sans-serif", 12))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        let width = 0.8 / names.len() as f64;
+        for (k, name) in names.iter().enumerate() {
+            let colour = method_colour(k);
+            let bars = eval.groups.iter().enumerate().filter_map(|(g, group)| {
+                let mean = group.scores.get(k)?.mean_px?;
+                let x0 = g as f64 + 0.1 + k as f64 * width;
+                Some(Rectangle::new(
+                    [(x0, lo), (x0 + 0.9 * width, mean.max(lo))],
+                    colour.filled(),
+                ))
+            });
+            chart
+                .draw_series(bars)?
+                .label(name.to_string())
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled())
+                });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()?;
+    }
+    Ok(())
+}
+
 /// The models on the contact sheet: the bases first, then the others, at most 15.
 fn sheet_models(rows: &[Row]) -> Vec<(String, String)> {
     let mut models: Vec<(bool, [u8; 3], String, String)> = Vec::new();
@@ -603,6 +689,15 @@ pub fn write_all(out: &Path, results: &StudyResults, renders: &Path) -> Result<V
         (1200, 340 * nrows + 50),
         |root| { box_plots(&root, results.rows, results.methods) }
     ));
+    if !results.selection.is_empty() {
+        let panels = results.selection.len() as u32;
+        files.extend(png_and_svg!(
+            dir,
+            "selection",
+            (1400, 420 * panels + 50),
+            |root| { selection_figure(&root, results.selection) }
+        ));
+    }
     let sheet = dir.join("contact_sheet.png");
     contact_sheet(
         &sheet,

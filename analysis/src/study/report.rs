@@ -529,6 +529,8 @@ fn document(res: &StudyResults, figures: &[PathBuf]) -> Vec<Block> {
         ));
     }
 
+    doc.extend(selection_blocks(res));
+
     doc.push(Block::Heading(2, "Figures".into()));
     for f in figures
         .iter()
@@ -541,6 +543,7 @@ fn document(res: &StudyResults, figures: &[PathBuf]) -> Vec<Block> {
             "final_cube_all" => "Final cube (all methods)".into(),
             "final_cube_layers" => "Final cube, layer by layer".into(),
             "cee_by_layer" => "CEE by layer".into(),
+            "selection" => "Method selection from the image: mean CEE per layer".into(),
             "contact_sheet" => {
                 "Renders with each method's estimate (dots) and the truth (cross)".into()
             }
@@ -550,6 +553,103 @@ fn document(res: &StudyResults, figures: &[PathBuf]) -> Vec<Block> {
     }
 
     push_failures_and_time(&mut doc, "Failures", res.failures, &res.timings);
+    doc
+}
+
+/// The section on the selection methods: per method, each contender's mean and median CEE per
+/// layer, the plain answer to "does selection beat the best fixed method", the confusion
+/// table of predicted against true layer and how often each method was chosen.
+fn selection_blocks(res: &StudyResults) -> Vec<Block> {
+    let mut doc = Vec::new();
+    if res.selection.is_empty() {
+        return doc;
+    }
+    doc.push(Block::Heading(2, "On-board method selection".into()));
+    doc.push(Block::Para(
+        "This project's variant of the paper's closing proposal: classify the shape from the \
+         image (seven silhouette and shading features), then pick the method. Each image is \
+         judged by a selector trained without every model that shares a base model with it \
+         (leave-one-base-out: a base's bases are itself, a morph's its two parents). Rule \
+         `cell`: the final cube's method at the nearest training image's cell (the paper's \
+         proposal); rule `neighbours`: the method with the smallest mean CEE over the nearest \
+         training images. The oracle takes each image's best candidate in hindsight."
+            .into(),
+    ));
+    for e in res.selection {
+        let all = e.groups.iter().find(|g| g.group == "all");
+        let find = |name: &str| all.and_then(|g| g.scores.iter().find(|s| s.name == name));
+        let own = format!("{} ({})", e.method, e.rule.name());
+        let (auto, fixed, oracle) = (find(&own), find(&e.best_fixed), find("oracle"));
+        let verdict = match (auto.and_then(|s| s.mean_px), fixed.and_then(|s| s.mean_px)) {
+            (Some(a), Some(f)) => format!(
+                "Over all {} images `{own}` has a mean CEE of {a:.3} px against {f:.3} px for \
+                 the best fixed method `{}`: selection is {} by {:.1} %{}. The oracle reaches \
+                 {} px.",
+                e.images,
+                e.best_fixed,
+                if a < f { "better" } else { "worse" },
+                100.0 * (a - f).abs() / f,
+                match (auto.map(|s| s.refused), fixed.map(|s| s.refused)) {
+                    (Some(ra), Some(rf)) if ra != rf => {
+                        format!(" ({ra} images declined against {rf})")
+                    }
+                    _ => String::new(),
+                },
+                px3(oracle.and_then(|s| s.mean_px)),
+            ),
+            _ => format!("`{own}` has no estimate to compare."),
+        };
+        doc.push(Block::Heading(
+            3,
+            format!("`{}`: among {}", e.method, e.candidates.join(", ")),
+        ));
+        doc.push(Block::Para(verdict));
+        // Rows: the layers, then all images; columns: every contender's mean CEE.
+        let names: Vec<String> = e.groups[0].scores.iter().map(|s| s.name.clone()).collect();
+        let mut header = vec!["images".to_string()];
+        header.extend(names.iter().map(|n| format!("`{n}` mean px")));
+        let table = e
+            .groups
+            .iter()
+            .map(|g| {
+                let mut row = vec![format!("{} ({})", g.group, g.images)];
+                row.extend(g.scores.iter().map(|s| {
+                    if s.refused > 0 {
+                        format!("{} ({} declined)", px3(s.mean_px), s.refused)
+                    } else {
+                        px3(s.mean_px)
+                    }
+                }));
+                row
+            })
+            .collect();
+        doc.push(Block::Table(header, table));
+        let layers: Vec<u8> = e.confusion.iter().map(|r| r.true_layer).collect();
+        let mut header = vec!["true layer (rows), predicted (columns)".to_string()];
+        header.extend(layers.iter().map(|l| format!("layer {l}")));
+        let table = e
+            .confusion
+            .iter()
+            .map(|r| {
+                let mut row = vec![format!("layer {}", r.true_layer)];
+                row.extend(
+                    layers
+                        .iter()
+                        .map(|l| r.predicted.get(l).copied().unwrap_or(0).to_string()),
+                );
+                row
+            })
+            .collect();
+        doc.push(Block::Table(header, table));
+        let chosen: Vec<String> = e.chosen.iter().map(|(m, n)| format!("`{m}` {n}")).collect();
+        doc.push(Block::Para(format!(
+            "Chosen (rule `{}`): {}; the fallback (the training set's best fixed method) was \
+             used on {} images.",
+            e.rule.name(),
+            chosen.join(", "),
+            e.fallbacks
+        )));
+    }
     doc
 }
 

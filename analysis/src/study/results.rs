@@ -3,6 +3,7 @@
 use super::cube::CubeReport;
 use super::error_cubes::{ErrorCube, FinalCell};
 use super::outcome::Timings;
+use super::selection::SelectionEvaluation;
 use super::spec::{RenderPlan, StudySpec};
 use super::table::Row;
 use super::view::View;
@@ -29,6 +30,8 @@ pub struct StudyResults<'a> {
     pub final_all: &'a [FinalCell],
     /// Images that failed.
     pub failures: &'a [(String, String)],
+    /// The selection methods' evaluation (empty when the study runs none).
+    pub selection: &'a [SelectionEvaluation],
     /// Stage times so far.
     pub timings: Timings,
     /// Whether this is a `--quick` run.

@@ -4,7 +4,8 @@
 //! 2. **render**: every model × view into `OUT/renders/` ([`StudyImage::render`]), in parallel,
 //!    skipping current renders;
 //! 3. **methods**: every method on every image ([`analyse`](super::estimates::analyse)), reusing `OUT/estimates/`;
-//! 4. **report**: `results.csv/json`, error cubes, final cubes, plots, `report.md/html`.
+//! 4. **report**: the selection methods' evaluation ([`selection`](super::selection)),
+//!    `results.csv/json`, error cubes, final cubes, plots, `report.md/html`.
 //!
 //! Every file is written atomically, so a killed run leaves only complete files and a rerun
 //! does only what is missing. With `--shard K/N` only the share of the images [`Shard`](super::options::Shard) names
@@ -138,12 +139,23 @@ pub(crate) fn finish_run(
         .filter(|m| is_paper_form(m))
         .cloned()
         .collect();
+    // The selection methods choose among the others: they have error cubes of their own, but
+    // do not compete in the final cube.
+    let (rows, selection) = super::selection::evaluate(out, spec, plan, cube, rows)?;
+    let competing: Vec<String> = methods
+        .iter()
+        .filter(|m| !crate::methods::is_selection(m))
+        .cloned()
+        .collect();
     let cubes = error_cubes(&rows, &methods, views);
     let final_paper = final_cube(&cubes, &paper);
-    let final_all = final_cube(&cubes, &methods);
+    let final_all = final_cube(&cubes, &competing);
     write_results(out, &rows)?;
     write_timings(out, &rows)?;
     atomic_write::json(&out.join("error_cubes.json"), &cubes)?;
+    if !selection.is_empty() {
+        atomic_write::json(&out.join("selection.json"), &selection)?;
+    }
     atomic_write::json(
         &out.join("final_cube.json"),
         &serde_json::json!({"paper_methods": final_paper, "all_methods": final_all}),
@@ -161,6 +173,7 @@ pub(crate) fn finish_run(
         final_paper: &final_paper,
         final_all: &final_all,
         failures: &outcome.failures,
+        selection: &selection,
         timings,
         quick,
     };

@@ -43,6 +43,7 @@ use super::sweep_spec::SweepSpec;
 use super::view::View;
 use crate::error::{AnalysisError, Result};
 use crate::methods;
+use crate::selection::Rule;
 
 /// A whole study.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,6 +92,35 @@ fn all_views() -> Vec<View> {
 pub struct MethodPlan {
     /// Method names, as in `analyze --methods` (see `analysis::methods::REGISTRY`).
     pub run: Vec<String>,
+    /// How `auto` and `auto-all` choose (`selection = { rule = "cell", k = 5 }`).
+    #[serde(default)]
+    pub selection: SelectionPlan,
+}
+
+/// How the study's selection methods choose (see [`crate::selection::selector`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SelectionPlan {
+    /// `"cell"` (the default: the paper's proposal, the final cube at the predicted cell) or
+    /// `"neighbours"` (the best method over the `k` nearest training images).
+    #[serde(default)]
+    pub rule: Rule,
+    /// Training images the `neighbours` rule averages over.
+    #[serde(default = "default_k")]
+    pub k: usize,
+}
+
+fn default_k() -> usize {
+    5
+}
+
+impl Default for SelectionPlan {
+    fn default() -> Self {
+        SelectionPlan {
+            rule: Rule::Cell,
+            k: default_k(),
+        }
+    }
 }
 
 impl StudySpec {
@@ -207,6 +237,18 @@ impl StudySpec {
                     format!("{name} is listed twice"),
                 );
             }
+        }
+        if self.methods.selection.k == 0 {
+            return bad("methods.selection.k", "must be at least 1".into());
+        }
+        let selecting = self.methods.run.iter().any(|m| methods::is_selection(m));
+        if selecting && (self.sweep.is_some() || self.knowledge.is_some()) {
+            return bad(
+                "methods.run",
+                "auto and auto-all are evaluated by `study run` of a plain study, not in a sweep \
+                 or the shape-knowledge study"
+                    .into(),
+            );
         }
         if let Some(sweep) = &self.sweep {
             sweep.validate(self)?;

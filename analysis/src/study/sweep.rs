@@ -280,7 +280,12 @@ mod tests {
 
     fn spec_with(sweep: &str) -> std::result::Result<StudySpec, String> {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/studies/paper.toml");
-        let text = std::fs::read_to_string(&path).unwrap() + "\n[sweep]\n" + sweep;
+        // A sweep runs no selection methods (they are evaluated by a plain study only).
+        let text = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace(", \"auto\", \"auto-all\"]", "]")
+            + "\n[sweep]\n"
+            + sweep;
         StudySpec::parse(&text, &path).map_err(|e| e.to_string())
     }
 

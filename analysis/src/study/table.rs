@@ -15,6 +15,7 @@ use super::view::View;
 use crate::atomic_write;
 use crate::csv::{CsvTable, num, opt_text, plain, text};
 use crate::error::{AnalysisError, Result};
+use crate::selection::ShapeFeatures;
 
 /// One method's result on one image of the study.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,12 +63,29 @@ pub struct Row {
     pub refusal: Option<String>,
     /// The refusal's message.
     pub refusal_message: Option<String>,
+    /// For the selection methods (`auto`, `auto-all`): the image's shape features and, once the
+    /// study has evaluated it, the method chosen and the cell predicted.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub selection: Option<RowSelection>,
+}
+
+/// What a selection method's row adds ([`Row::selection`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RowSelection {
+    /// The image's shape features (`None`: its body was not found; the row's refusal says why).
+    pub features: Option<ShapeFeatures>,
+    /// The method chosen for the image, whose estimate the row holds.
+    pub chosen_method: Option<String>,
+    /// The predicted cube cell, `l-r-c`.
+    pub predicted_cell: Option<String>,
+    /// The nearest training image, `l-r-c_view`.
+    pub nearest: Option<String>,
 }
 
 impl Row {
     /// The CSV form of the results: `model,layer,row,column,name,kind,view,method,paper_form,
     /// u,v,com_u,com_v,cee_px,cee_rel,radius_px,range,true_range,bounding_radius_px,refusal,
-    /// refusal_message`.
+    /// refusal_message,chosen_method,predicted_cell` (the last two for `auto` and `auto-all`).
     pub fn csv_table() -> CsvTable<'static, Row> {
         CsvTable::new()
             .column("model", |r: &Row| plain(&r.model))
@@ -93,6 +111,23 @@ impl Row {
             .column("refusal_message", |r| {
                 opt_text(r.refusal_message.as_deref())
             })
+            .column("chosen_method", |r| {
+                plain(
+                    r.chosen()
+                        .map_or("", |s| s.chosen_method.as_deref().unwrap_or("")),
+                )
+            })
+            .column("predicted_cell", |r| {
+                plain(
+                    r.chosen()
+                        .map_or("", |s| s.predicted_cell.as_deref().unwrap_or("")),
+                )
+            })
+    }
+
+    /// The selection record of a selection method's row.
+    pub fn chosen(&self) -> Option<&RowSelection> {
+        self.selection.as_ref()
     }
 
     /// The timings' CSV form: `model,view,method,seconds`.
@@ -161,6 +196,7 @@ pub(crate) mod tests {
             refusal_message: cee
                 .is_none()
                 .then(|| "no usable limb: 3 points, need 6".into()),
+            selection: None,
         }
     }
 
@@ -168,13 +204,13 @@ pub(crate) mod tests {
     fn csv_lines_have_every_column_and_quote_text() {
         let table = Row::csv_table();
         let columns = table.header().split(',').count();
-        assert_eq!(columns, 21);
+        assert_eq!(columns, 23);
         let ok = row([9, 5, 5], View::Z, "cob", Some(1.5));
         assert_eq!(table.line(&ok).split(',').count(), columns);
         let refused = row([9, 5, 5], View::Z, "ef", None);
         let line = table.line(&refused);
         assert!(
-            line.ends_with(",no_limb,\"no usable limb: 3 points, need 6\""),
+            line.ends_with(",no_limb,\"no usable limb: 3 points, need 6\",,"),
             "{line}"
         );
     }
