@@ -432,7 +432,8 @@ fn selection_figure<DB: DrawingBackend>(
             .iter()
             .flat_map(|g| g.scores.iter().filter_map(|s| s.mean_px));
         let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-        let (lo, hi) = ((lo.max(1e-3) / 1.5).min(0.1), (hi * 1.5).max(1.0));
+        // Head room above the bars for the legend (log scale).
+        let (lo, hi) = ((lo.max(1e-3) / 1.5).min(0.1), (hi * 40.0).max(1.0));
         let groups = eval.groups.len();
         let mut chart = ChartBuilder::on(&area)
             .caption(
@@ -450,10 +451,15 @@ fn selection_figure<DB: DrawingBackend>(
         let labels: Vec<String> = eval.groups.iter().map(|g| g.group.clone()).collect();
         chart
             .configure_mesh()
-            .x_labels(groups)
+            .x_labels(2 * groups + 1)
             .x_label_formatter(&|x| {
-                let k = x.floor() as usize;
-                labels.get(k).cloned().unwrap_or_default()
+                // Ticks every half group; the labels at the groups' centres.
+                let k = (x - 0.5).round();
+                if (x - 0.5 - k).abs() < 1e-6 && k >= 0.0 {
+                    labels.get(k as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
             })
             .disable_x_mesh()
             .y_desc("mean CEE (px)")
@@ -461,8 +467,16 @@ fn selection_figure<DB: DrawingBackend>(
             .light_line_style(RGBColor(235, 235, 235))
             .draw()?;
         let width = 0.8 / names.len() as f64;
+        // The two rules in black and grey, the oracle in light grey, each candidate in its
+        // palette colour.
+        let colour_of = |k: usize| match k {
+            0 => BLACK,
+            1 => RGBColor(100, 100, 100),
+            2 => RGBColor(185, 185, 185),
+            k => method_colour(k - 3),
+        };
         for (k, name) in names.iter().enumerate() {
-            let colour = method_colour(k);
+            let colour = colour_of(k);
             let bars = eval.groups.iter().enumerate().filter_map(|(g, group)| {
                 let mean = group.scores.get(k)?.mean_px?;
                 let x0 = g as f64 + 0.1 + k as f64 * width;
@@ -480,7 +494,7 @@ fn selection_figure<DB: DrawingBackend>(
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(SeriesLabelPosition::UpperMiddle)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 12))
