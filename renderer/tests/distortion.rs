@@ -317,7 +317,11 @@ fn bad_distortion_tables_name_the_file_and_key() {
         ),
         (
             r#"distortion = { model = "brown", k1 = 0.1, k2 = 0.0, k3 = 0.0, p1 = 0.0, p2 = 0.0, k9 = 0.0 }"#,
-            &["unknown field `k9`"],
+            &[
+                "camera.distortion.k9",
+                "not a coefficient of the brown model",
+                "fx, fy, skew and principal_point",
+            ],
         ),
         (
             // Barrel distortion this strong turns back inside a 60° frame.

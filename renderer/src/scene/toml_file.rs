@@ -65,91 +65,50 @@ struct RawCamera {
 }
 
 /// `camera.distortion`: the model's name, its coefficients, and optional intrinsics. Which
-/// coefficients a model takes is checked when the model is known (`into_spec`).
+/// coefficients a model takes (each model's `NAMES`) is checked when the model is known
+/// (`into_spec`): every other key lands among `coefficients` and is refused there by name.
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
 struct RawDistortion {
     model: String,
-    k1: Option<f64>,
-    k2: Option<f64>,
-    k3: Option<f64>,
-    k4: Option<f64>,
-    k5: Option<f64>,
-    k6: Option<f64>,
-    p1: Option<f64>,
-    p2: Option<f64>,
-    s1: Option<f64>,
-    s2: Option<f64>,
-    s3: Option<f64>,
-    s4: Option<f64>,
-    e1: Option<f64>,
-    e2: Option<f64>,
-    e3: Option<f64>,
-    e4: Option<f64>,
-    e5: Option<f64>,
-    e6: Option<f64>,
     fx: Option<f64>,
     fy: Option<f64>,
     skew: Option<f64>,
     principal_point: Option<[f64; 2]>,
+    #[serde(flatten)]
+    coefficients: std::collections::BTreeMap<String, f64>,
 }
 
 impl RawDistortion {
     /// The lens; every coefficient of the named model is required and no other one allowed.
     fn into_spec(self) -> Result<LensSpec, Invalid> {
-        use crate::camera::distortion::{Brown, Distortion, OpenCv, Owen};
-        let given = [
-            ("k1", self.k1),
-            ("k2", self.k2),
-            ("k3", self.k3),
-            ("k4", self.k4),
-            ("k5", self.k5),
-            ("k6", self.k6),
-            ("p1", self.p1),
-            ("p2", self.p2),
-            ("s1", self.s1),
-            ("s2", self.s2),
-            ("s3", self.s3),
-            ("s4", self.s4),
-            ("e1", self.e1),
-            ("e2", self.e2),
-            ("e3", self.e3),
-            ("e4", self.e4),
-            ("e5", self.e5),
-            ("e6", self.e6),
-        ];
+        use crate::camera::distortion::Distortion;
         let model = self.model.trim().to_ascii_lowercase();
-        let takes: &[&str] = match model.as_str() {
-            "brown" => &["k1", "k2", "k3", "p1", "p2"],
-            "opencv" => &[
-                "k1", "k2", "k3", "k4", "k5", "k6", "p1", "p2", "s1", "s2", "s3", "s4",
-            ],
-            "owen" => &["e1", "e2", "e3", "e4", "e5", "e6"],
-            _ => {
-                return bad(
-                    "model",
-                    format!(
-                        "unknown distortion model {:?}: expected one of {}",
-                        self.model,
-                        Distortion::MODELS.join(", ")
-                    ),
-                );
-            }
+        let Some(takes) = Distortion::coefficient_names(&model) else {
+            return bad(
+                "model",
+                format!(
+                    "unknown distortion model {:?}: expected one of {}",
+                    self.model,
+                    Distortion::MODELS.join(", ")
+                ),
+            );
         };
-        for (name, value) in &given {
-            if value.is_some() && !takes.contains(name) {
-                return bad(
-                    name,
-                    format!(
-                        "is not a coefficient of the {model} model (it takes {})",
-                        takes.join(", ")
-                    ),
-                );
-            }
+        if let Some(name) = self
+            .coefficients
+            .keys()
+            .find(|k| !takes.contains(&k.as_str()))
+        {
+            return bad(
+                name,
+                format!(
+                    "is not a coefficient of the {model} model (it takes {}; a lens also takes \
+                     fx, fy, skew and principal_point)",
+                    takes.join(", ")
+                ),
+            );
         }
         let get = |name: &str| -> Result<f64, Invalid> {
-            let value = given.iter().find(|(n, _)| *n == name).and_then(|(_, v)| *v);
-            value.map_or_else(
+            self.coefficients.get(name).copied().map_or_else(
                 || {
                     bad(
                         name,
@@ -162,36 +121,9 @@ impl RawDistortion {
                 Ok,
             )
         };
-        let distortion = match model.as_str() {
-            "brown" => Distortion::Brown(Brown {
-                k1: get("k1")?,
-                k2: get("k2")?,
-                k3: get("k3")?,
-                p1: get("p1")?,
-                p2: get("p2")?,
-            }),
-            "opencv" => Distortion::OpenCv(OpenCv {
-                k1: get("k1")?,
-                k2: get("k2")?,
-                k3: get("k3")?,
-                k4: get("k4")?,
-                k5: get("k5")?,
-                k6: get("k6")?,
-                p1: get("p1")?,
-                p2: get("p2")?,
-                s1: get("s1")?,
-                s2: get("s2")?,
-                s3: get("s3")?,
-                s4: get("s4")?,
-            }),
-            _ => Distortion::Owen(Owen {
-                e1: get("e1")?,
-                e2: get("e2")?,
-                e3: get("e3")?,
-                e4: get("e4")?,
-                e5: get("e5")?,
-                e6: get("e6")?,
-            }),
+        let distortion = match Distortion::from_coefficients(&model, get) {
+            Some(made) => made?,
+            None => return bad("model", format!("unknown distortion model {model:?}")),
         };
         Ok(LensSpec {
             model: distortion,

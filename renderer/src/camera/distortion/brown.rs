@@ -27,15 +27,23 @@ pub struct Brown {
 }
 
 impl Brown {
+    /// The coefficients' names, in the order the docs list them (the scene file's keys).
+    pub const NAMES: [&'static str; 5] = ["k1", "k2", "k3", "p1", "p2"];
+
+    /// The coefficients in the order of [`Self::NAMES`].
+    pub fn values(&self) -> [f64; 5] {
+        [self.k1, self.k2, self.k3, self.p1, self.p2]
+    }
+
+    /// The model with the coefficients `v`, in the order of [`Self::NAMES`].
+    pub fn from_values(v: [f64; 5]) -> Self {
+        let [k1, k2, k3, p1, p2] = v;
+        Brown { k1, k2, k3, p1, p2 }
+    }
+
     /// The coefficients with their names, in the order the docs list them.
     pub fn coefficients(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("k1", self.k1),
-            ("k2", self.k2),
-            ("k3", self.k3),
-            ("p1", self.p1),
-            ("p2", self.p2),
-        ]
+        Self::NAMES.into_iter().zip(self.values()).collect()
     }
 
     /// The distorted point of the undistorted normalised point `[x, y]`.

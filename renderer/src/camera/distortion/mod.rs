@@ -59,6 +59,45 @@ impl Distortion {
         }
     }
 
+    /// The coefficients' names of the model called `model` (as the scene file spells it), or
+    /// `None` for an unknown model.
+    pub fn coefficient_names(model: &str) -> Option<&'static [&'static str]> {
+        match model {
+            "brown" => Some(&Brown::NAMES),
+            "opencv" => Some(&OpenCv::NAMES),
+            "owen" => Some(&Owen::NAMES),
+            _ => None,
+        }
+    }
+
+    /// The model called `model` with each coefficient `get(name)` gives, or `None` for an
+    /// unknown model; the first error of `get` is returned as it is.
+    pub fn from_coefficients<E>(
+        model: &str,
+        mut get: impl FnMut(&str) -> Result<f64, E>,
+    ) -> Option<Result<Distortion, E>> {
+        fn values<const N: usize, E>(
+            names: [&str; N],
+            get: &mut impl FnMut(&str) -> Result<f64, E>,
+        ) -> Result<[f64; N], E> {
+            let mut v = [0.0; N];
+            for (slot, name) in v.iter_mut().zip(names) {
+                *slot = get(name)?;
+            }
+            Ok(v)
+        }
+        Some(match model {
+            "brown" => {
+                values(Brown::NAMES, &mut get).map(|v| Distortion::Brown(Brown::from_values(v)))
+            }
+            "opencv" => {
+                values(OpenCv::NAMES, &mut get).map(|v| Distortion::OpenCv(OpenCv::from_values(v)))
+            }
+            "owen" => values(Owen::NAMES, &mut get).map(|v| Distortion::Owen(Owen::from_values(v))),
+            _ => return None,
+        })
+    }
+
     /// The coefficients with their names.
     pub fn coefficients(&self) -> Vec<(&'static str, f64)> {
         match self {

@@ -42,22 +42,41 @@ pub struct OpenCv {
 }
 
 impl OpenCv {
+    /// The coefficients' names, in the order the docs list them (the scene file's keys).
+    pub const NAMES: [&'static str; 12] = [
+        "k1", "k2", "k3", "k4", "k5", "k6", "p1", "p2", "s1", "s2", "s3", "s4",
+    ];
+
+    /// The coefficients in the order of [`Self::NAMES`].
+    pub fn values(&self) -> [f64; 12] {
+        [
+            self.k1, self.k2, self.k3, self.k4, self.k5, self.k6, self.p1, self.p2, self.s1,
+            self.s2, self.s3, self.s4,
+        ]
+    }
+
+    /// The model with the coefficients `v`, in the order of [`Self::NAMES`].
+    pub fn from_values(v: [f64; 12]) -> Self {
+        let [k1, k2, k3, k4, k5, k6, p1, p2, s1, s2, s3, s4] = v;
+        OpenCv {
+            k1,
+            k2,
+            k3,
+            k4,
+            k5,
+            k6,
+            p1,
+            p2,
+            s1,
+            s2,
+            s3,
+            s4,
+        }
+    }
+
     /// The coefficients with their names, in the order the docs list them.
     pub fn coefficients(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("k1", self.k1),
-            ("k2", self.k2),
-            ("k3", self.k3),
-            ("k4", self.k4),
-            ("k5", self.k5),
-            ("k6", self.k6),
-            ("p1", self.p1),
-            ("p2", self.p2),
-            ("s1", self.s1),
-            ("s2", self.s2),
-            ("s3", self.s3),
-            ("s4", self.s4),
-        ]
+        Self::NAMES.into_iter().zip(self.values()).collect()
     }
 
     /// The rational radial factor `R` and its derivative `dR/d(r²)` at `r²`.

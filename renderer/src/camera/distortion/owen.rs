@@ -31,16 +31,30 @@ pub struct Owen {
 }
 
 impl Owen {
+    /// The coefficients' names, in the order the docs list them (the scene file's keys).
+    pub const NAMES: [&'static str; 6] = ["e1", "e2", "e3", "e4", "e5", "e6"];
+
+    /// The coefficients in the order of [`Self::NAMES`].
+    pub fn values(&self) -> [f64; 6] {
+        [self.e1, self.e2, self.e3, self.e4, self.e5, self.e6]
+    }
+
+    /// The model with the coefficients `v`, in the order of [`Self::NAMES`].
+    pub fn from_values(v: [f64; 6]) -> Self {
+        let [e1, e2, e3, e4, e5, e6] = v;
+        Owen {
+            e1,
+            e2,
+            e3,
+            e4,
+            e5,
+            e6,
+        }
+    }
+
     /// The coefficients with their names, in the order the docs list them.
     pub fn coefficients(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("e1", self.e1),
-            ("e2", self.e2),
-            ("e3", self.e3),
-            ("e4", self.e4),
-            ("e5", self.e5),
-            ("e6", self.e6),
-        ]
+        Self::NAMES.into_iter().zip(self.values()).collect()
     }
 
     /// The distorted point of the undistorted normalised point `[x, y]`.
