@@ -286,7 +286,17 @@ fn selection_is_the_chosen_methods_and_reloads(
         (&theirs["u"], &theirs["v"], &theirs["cee_px"])
     );
 
-    // Without a selector, or with a file that is not one, a clear error naming it.
+    // Without a selector `auto` declines, as CbC does without a shape model.
+    let output = Command::new(analyze)
+        .arg(&image)
+        .args(["--methods", "auto", "--json"])
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    let results: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(results[0]["error_code"], "no_selector");
+    assert!(results[0]["u"].is_null());
+    // A file that is not a selector: a clear error naming it.
     let bad = |extra: &[&std::ffi::OsStr]| {
         let o = Command::new(analyze)
             .arg(&image)
@@ -297,7 +307,6 @@ fn selection_is_the_chosen_methods_and_reloads(
         assert!(!o.status.success());
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
-    assert!(bad(&[]).contains("--selector"));
     let not_one = out.join("final_cube.json");
     let e = bad(&["--selector".as_ref(), not_one.as_os_str()]);
     assert!(

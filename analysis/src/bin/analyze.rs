@@ -157,7 +157,7 @@ fn run() -> Result<()> {
         .map(|name| methods::by_name(name.trim(), &options))
         .collect::<Result<_, _>>()?;
     let shape = shape_prior(&args)?;
-    let selector = selector(&args, &methods)?;
+    let selector = selector(&args)?;
     if let Some(dir) = &args.overlay {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create overlay directory {}", dir.display()))?;
@@ -255,20 +255,16 @@ fn shape_prior(args: &Args) -> Result<Option<Arc<ShapePrior>>> {
     Ok(Some(Arc::new(prior)))
 }
 
-/// The `--selector` file, read and checked, when a selection method runs; an error when one
-/// runs without it.
-fn selector(args: &Args, methods: &[Box<dyn Method>]) -> Result<Option<Arc<Selector>>> {
-    let selecting = methods.iter().any(|m| methods::is_selection(m.name()));
-    match (&args.selector, selecting) {
-        (None, true) => {
-            bail!("--methods auto / auto-all need --selector FILE (a study's selector.json)")
-        }
-        (Some(path), _) => {
+/// The `--selector` file, read and checked. Without one, `auto` and `auto-all` decline every
+/// image (`no_selector`), as CbC does without a shape model.
+fn selector(args: &Args) -> Result<Option<Arc<Selector>>> {
+    args.selector
+        .as_deref()
+        .map(|path| {
             let s = Selector::load(path, |m| methods::entry(m).map(|e| e.version))?;
-            Ok(Some(Arc::new(s)))
-        }
-        (None, false) => Ok(None),
-    }
+            Ok(Arc::new(s))
+        })
+        .transpose()
 }
 
 /// The largest difference between the image's phase angle and the selector's training phase,
