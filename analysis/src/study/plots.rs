@@ -662,6 +662,13 @@ pub fn write_all(out: &Path, results: &StudyResults, renders: &Path) -> Result<V
         .filter(|m| super::estimates::is_paper_form(m))
         .cloned()
         .collect();
+    // The selection methods choose among the others and do not compete in the final cube.
+    let competing: Vec<String> = results
+        .methods
+        .iter()
+        .filter(|m| !crate::methods::is_selection(m))
+        .cloned()
+        .collect();
     if let Some(mean) = results.cubes.iter().find(|c| c.view.is_none()) {
         let cube_cells = &mean.cells;
         files.extend(png_and_svg!(dir, "final_cube", (900, 700), |root| {
@@ -679,7 +686,7 @@ pub fn write_all(out: &Path, results: &StudyResults, renders: &Path) -> Result<V
                 "Final cube: best of all methods per model",
                 results.final_all,
                 cube_cells,
-                results.methods,
+                &competing,
             )
         }));
         files.extend(png_and_svg!(

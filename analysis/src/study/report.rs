@@ -450,6 +450,8 @@ fn document(res: &StudyResults, figures: &[PathBuf]) -> Vec<Block> {
             .methods
             .iter()
             .filter(|m| title == "all methods" || is_paper_form(m))
+            // The selection methods choose among the others; they do not compete here.
+            .filter(|m| !crate::methods::is_selection(m))
             .collect();
         let mut header = vec![format!("layer ({title})"), "models".into()];
         header.extend(candidates.iter().map(|m| format!("`{m}`")));
