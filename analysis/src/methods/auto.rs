@@ -35,8 +35,10 @@ impl Method for Auto {
     }
 
     fn estimate(&self, image: &Image, ctx: &Context) -> Result<Estimate, Refusal> {
+        // The image's own refusals (blank, NaN pixels, touching the border) come first.
+        let features = ShapeFeatures::of(image)?;
         let selector = ctx.selector.as_ref().ok_or(Refusal::NoSelector)?;
-        let choice = Self::choose(image, selector)?;
+        let choice = selector.choose(&features);
         // A loaded selector names only methods of the registry (checked when it is read).
         let method =
             by_name(&choice.method, &super::Options::default()).map_err(|_| Refusal::NoSelector)?;
