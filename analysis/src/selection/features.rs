@@ -3,7 +3,7 @@
 //!
 //! Every feature is dimensionless and independent of the body's apparent size, so that images
 //! of different resolutions and ranges compare. They are measured on the body's pixels `M`
-//! ([`body_mask`](crate::segment::body_mask)), with pixel centres at `(i + ½, j + ½)`
+//! ([`body_mask`]), with pixel centres at `(i + ½, j + ½)`
 //! (docs/conventions.md §1), `A = |M|` pixels and centroid `c̄` of `M`:
 //!
 //! | feature | formula | sphere | elongated / irregular |
