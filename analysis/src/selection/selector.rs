@@ -196,14 +196,6 @@ impl Selector {
         })
     }
 
-    /// The same training, choosing by `rule` instead.
-    pub fn with_rule(&self, rule: Rule) -> Selector {
-        Selector {
-            rule,
-            ..self.clone()
-        }
-    }
-
     /// The standardised features.
     fn standardise(&self, f: &ShapeFeatures) -> Vec<f64> {
         f.values()
@@ -234,29 +226,18 @@ impl Selector {
         scored.into_iter().map(|(_, k)| &self.examples[k]).collect()
     }
 
-    /// The method for an image with features `f`.
+    /// The method for an image with features `f`, by the selector's rule.
     pub fn choose(&self, f: &ShapeFeatures) -> Choice {
+        self.choose_by(self.rule, f)
+    }
+
+    /// The method for an image with features `f`, by `rule` (the same training).
+    pub fn choose_by(&self, rule: Rule, f: &ShapeFeatures) -> Choice {
         let nearest = self.nearest(f);
         let first = nearest[0];
-        let picked = match self.rule {
+        let picked = match rule {
             Rule::Cell => self.cells.get(&cell_name(first.coords)).cloned().flatten(),
-            Rule::Neighbours => {
-                let near = &nearest[..self.k.min(nearest.len())];
-                let mut best: Option<(f64, &String)> = None;
-                for m in &self.methods {
-                    let cees: Option<Vec<f64>> = near
-                        .iter()
-                        .map(|e| e.cee_px.get(m).copied().flatten())
-                        .collect();
-                    if let Some(c) = cees {
-                        let mean = c.iter().sum::<f64>() / c.len() as f64;
-                        if best.is_none_or(|(b, _)| mean < b) {
-                            best = Some((mean, m));
-                        }
-                    }
-                }
-                best.map(|(_, m)| m.clone())
-            }
+            Rule::Neighbours => best_mean(&nearest[..self.k.min(nearest.len())], &self.methods),
         };
         Choice {
             fallback: picked.is_none(),
@@ -365,23 +346,27 @@ fn final_cells(examples: &[Example], methods: &[String]) -> BTreeMap<String, Opt
     }
     by_cell
         .into_iter()
-        .map(|(cell, images)| {
-            let mut best: Option<(f64, &String)> = None;
-            for m in methods {
-                let cees: Option<Vec<f64>> = images
-                    .iter()
-                    .map(|e| e.cee_px.get(m).copied().flatten())
-                    .collect();
-                if let Some(c) = cees {
-                    let mean = c.iter().sum::<f64>() / c.len() as f64;
-                    if best.is_none_or(|(b, _)| mean < b) {
-                        best = Some((mean, m));
-                    }
-                }
-            }
-            (cell, best.map(|(_, m)| m.clone()))
-        })
+        .map(|(cell, images)| (cell, best_mean(&images, methods)))
         .collect()
+}
+
+/// The candidate of `methods` with the smallest mean CEE over `images`; only candidates with a
+/// CEE on every one of them compete, ties go to the first listed, `None` when none competes.
+fn best_mean(images: &[&Example], methods: &[String]) -> Option<String> {
+    let mut best: Option<(f64, &String)> = None;
+    for m in methods {
+        let cees: Option<Vec<f64>> = images
+            .iter()
+            .map(|e| e.cee_px.get(m).copied().flatten())
+            .collect();
+        if let Some(c) = cees {
+            let mean = c.iter().sum::<f64>() / c.len() as f64;
+            if best.is_none_or(|(b, _)| mean < b) {
+                best = Some((mean, m));
+            }
+        }
+    }
+    best.map(|(_, m)| m.clone())
 }
 
 /// The best fixed method of `examples`: refused on the fewest images, then the smallest mean

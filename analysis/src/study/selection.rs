@@ -232,9 +232,7 @@ pub fn evaluate(
                 })
                 .transpose()?;
             for rule in [Rule::Cell, Rule::Neighbours] {
-                let choice = trained
-                    .as_ref()
-                    .map(|s| s.with_rule(rule).choose(&j.features));
+                let choice = trained.as_ref().map(|s| s.choose_by(rule, &j.features));
                 choices.entry(rule).or_default().push(choice);
             }
         }
