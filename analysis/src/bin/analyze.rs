@@ -355,14 +355,19 @@ fn analyse(
                 return MethodResult::failed(&name, m.name(), e);
             }
             let start = Instant::now();
-            let outcome = m.estimate(&image, &ctx);
+            // A selection method's choice comes with its estimate (the features once).
+            let (choice, outcome) = if selecting {
+                Auto::choose_and_estimate(&image, &ctx)
+            } else {
+                (None, m.estimate(&image, &ctx))
+            };
             let seconds = start.elapsed().as_secs_f64();
             let mut result = if args.undistort {
                 undistorted_result(&name, m.name(), outcome, &ctx, &sidecar, seconds)
             } else {
                 MethodResult::new(&name, m.name(), &outcome, &ctx, sidecar.com_px, seconds)
             };
-            if selecting && let Some(Ok(choice)) = selector.map(|s| Auto::choose(&image, s)) {
+            if let Some(choice) = choice {
                 result.chosen_method = Some(choice.method);
                 result.predicted_cell = Some(cell_name(choice.predicted_cell));
             }
