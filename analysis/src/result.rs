@@ -1,10 +1,73 @@
-//! One method's result for one image (docs/conventions.md §6), and its JSON and CSV forms.
+//! One method's outcome on one image: the cells every table of outcomes shares
+//! ([`EstimateRecord`]), and `analyze`'s record of it (docs/conventions.md §6) with its JSON and
+//! CSV forms.
 
 use serde::{Deserialize, Serialize};
 
 use crate::csv::{CsvTable, num, opt_text, text};
 use crate::error::{AnalysisError, Refusal};
 use crate::methods::{Context, Estimate};
+
+/// A method's outcome on one image as every table of outcomes records it: the estimate scored
+/// against the true centre, or the refusal's stable code and message, never both. The one
+/// place an `Estimate` or `Refusal` becomes cells; `analyze`'s [`MethodResult`], the study's
+/// rows and the knowledge study's rows are each filled from it.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct EstimateRecord {
+    /// Estimated centre, image coordinates (docs/conventions.md §1).
+    pub u: Option<f64>,
+    /// See `u`.
+    pub v: Option<f64>,
+    /// Apparent radius the method measured (CLS, EF, CbC with a range search).
+    pub radius_px: Option<f64>,
+    /// Range from that radius ([`Estimate::range`]).
+    pub range: Option<f64>,
+    /// `|(u, v) − com_px|`, when the true centre is known.
+    pub cee_px: Option<f64>,
+    /// The background level subtracted before weighting (CoB, IWC).
+    pub background: Option<f64>,
+    /// The refusal's stable code ([`Refusal::code`]).
+    pub refusal_code: Option<String>,
+    /// The refusal's message.
+    pub refusal_message: Option<String>,
+}
+
+impl EstimateRecord {
+    /// The record of `outcome`, scored against `com_px` when it is known.
+    pub fn of(
+        outcome: &Result<Estimate, Refusal>,
+        ctx: &Context,
+        com_px: Option<[f64; 2]>,
+    ) -> Self {
+        match outcome {
+            Ok(e) => Self {
+                u: Some(e.u),
+                v: Some(e.v),
+                radius_px: e.radius_px,
+                range: e.range(ctx),
+                cee_px: com_px.map(|c| e.cee(c)),
+                background: e.background,
+                ..Self::default()
+            },
+            Err(refusal) => Self::refused(refusal.code(), refusal.to_string()),
+        }
+    }
+
+    /// The record of a refusal (or of any reason no estimate exists) with its code and message.
+    pub fn refused(code: &str, message: impl Into<String>) -> Self {
+        Self {
+            refusal_code: Some(code.to_owned()),
+            refusal_message: Some(message.into()),
+            ..Self::default()
+        }
+    }
+
+    /// The centre-of-mass error over `bounding_radius_px`, the apparent radius of the model's
+    /// bounding sphere (comparable across framings).
+    pub fn cee_rel(&self, bounding_radius_px: f64) -> Option<f64> {
+        self.cee_px.map(|cee| cee / bounding_radius_px)
+    }
+}
 
 /// `image`, `method`, the estimate (`u`, `v`, `radius_px`, `range`), `cee_px` against the
 /// sidecar's `com_px`, or `error` (the message) with `error_code` (the refusal's stable code,
@@ -45,51 +108,36 @@ impl MethodResult {
         com_px: Option<[f64; 2]>,
         seconds: f64,
     ) -> Self {
-        let mut r = Self {
-            image: image.to_owned(),
-            method: method.to_owned(),
-            u: None,
-            v: None,
-            radius_px: None,
-            range: None,
-            cee_px: None,
-            error: None,
-            error_code: None,
-            background: None,
+        Self::of_record(
+            image,
+            method,
+            EstimateRecord::of(outcome, ctx, com_px),
             seconds,
-            chosen_method: None,
-            predicted_cell: None,
-        };
-        match outcome {
-            Ok(e) => {
-                r.u = Some(e.u);
-                r.v = Some(e.v);
-                r.radius_px = e.radius_px;
-                r.range = e.range(ctx);
-                r.cee_px = com_px.map(|c| e.cee(c));
-                r.background = e.background;
-            }
-            Err(refusal) => {
-                r.error = Some(refusal.to_string());
-                r.error_code = Some(refusal.code().to_owned());
-            }
-        }
-        r
+        )
     }
 
     /// The record of a method that could not run on the image (unreadable image or sidecar).
     pub fn failed(image: &str, method: &str, error: &AnalysisError) -> Self {
-        let mut r = Self::new(
-            image,
-            method,
-            &Err(Refusal::Blank),
-            &Context::default(),
-            None,
-            0.0,
-        );
-        r.error = Some(error.to_string());
-        r.error_code = Some(error.code().to_owned());
-        r
+        let record = EstimateRecord::refused(error.code(), error.to_string());
+        Self::of_record(image, method, record, 0.0)
+    }
+
+    fn of_record(image: &str, method: &str, record: EstimateRecord, seconds: f64) -> Self {
+        Self {
+            image: image.to_owned(),
+            method: method.to_owned(),
+            u: record.u,
+            v: record.v,
+            radius_px: record.radius_px,
+            range: record.range,
+            cee_px: record.cee_px,
+            error: record.refusal_message,
+            error_code: record.refusal_code,
+            background: record.background,
+            seconds,
+            chosen_method: None,
+            predicted_cell: None,
+        }
     }
 
     /// The CSV form of results: `image,method,u,v,radius_px,range,cee_px,error_code,error,

@@ -15,11 +15,12 @@ use serde::{Deserialize, Serialize};
 use super::images::StudyImage;
 use super::table::{Row, RowSelection};
 use crate::atomic_write;
-use crate::error::{AnalysisError, Refusal, Result};
+use crate::error::{AnalysisError, Result};
 use crate::image_io::read_image;
 use crate::methods::Context;
 use crate::methods::cbc::{ShapeModel, ShapePrior};
 use crate::methods::{self, Method};
+use crate::result::EstimateRecord;
 use crate::selection::ShapeFeatures;
 use crate::sidecar::Sidecar;
 
@@ -172,14 +173,28 @@ pub fn analyse(
             let t0 = Instant::now();
             // A selection method is evaluated once every image's methods have run
             // (`study::selection`); here it records the image's shape features.
-            let (estimate, features) = if methods::is_selection(m.name()) {
-                (Err(Refusal::NoSelector), Some(ShapeFeatures::of(&image)))
+            let (record, selection) = if methods::is_selection(m.name()) {
+                let features = ShapeFeatures::of(&image);
+                let record = match &features {
+                    Err(refusal) => EstimateRecord::refused(refusal.code(), refusal.to_string()),
+                    Ok(_) => EstimateRecord::refused(
+                        NOT_EVALUATED,
+                        "chosen by the study's selection stage, once every image's methods have run",
+                    ),
+                };
+                let selection = RowSelection {
+                    features: features.ok(),
+                    chosen_method: None,
+                    predicted_cell: None,
+                    nearest: None,
+                };
+                (record, Some(selection))
             } else {
-                (m.estimate(&image, &ctx), None)
+                (EstimateRecord::of(&m.estimate(&image, &ctx), &ctx, Some(com)), None)
             };
             let seconds = t0.elapsed().as_secs_f64();
             let model = &job.model;
-            let mut row = Row {
+            Row {
                 model: model.stem.clone(),
                 coords: model.coords,
                 name: model.name.clone(),
@@ -187,55 +202,21 @@ pub fn analyse(
                 view: job.view,
                 method: m.name().to_string(),
                 paper_form: is_paper_form(m.name()),
-                u: None,
-                v: None,
+                u: record.u,
+                v: record.v,
                 com_u: com[0],
                 com_v: com[1],
-                cee_px: None,
-                cee_rel: None,
-                radius_px: None,
-                range: None,
+                cee_px: record.cee_px,
+                cee_rel: record.cee_rel(bounding),
+                radius_px: record.radius_px,
+                range: record.range,
                 true_range,
                 bounding_radius_px: bounding,
                 seconds,
-                refusal: None,
-                refusal_message: None,
-                selection: None,
-            };
-            match estimate {
-                Ok(e) => {
-                    let cee = e.cee(com);
-                    row.u = Some(e.u);
-                    row.v = Some(e.v);
-                    row.cee_px = Some(cee);
-                    row.cee_rel = Some(cee / bounding);
-                    row.radius_px = e.radius_px;
-                    row.range = e.range(&ctx);
-                }
-                Err(refusal) => {
-                    row.refusal = Some(refusal.code().to_string());
-                    row.refusal_message = Some(refusal.to_string());
-                }
+                refusal: record.refusal_code,
+                refusal_message: record.refusal_message,
+                selection,
             }
-            if let Some(features) = features {
-                if let Err(refusal) = &features {
-                    row.refusal = Some(refusal.code().to_string());
-                    row.refusal_message = Some(refusal.to_string());
-                } else {
-                    row.refusal = Some(NOT_EVALUATED.into());
-                    row.refusal_message = Some(
-                        "chosen by the study's selection stage, once every image's methods have run"
-                            .into(),
-                    );
-                }
-                row.selection = Some(RowSelection {
-                    features: features.ok(),
-                    chosen_method: None,
-                    predicted_cell: None,
-                    nearest: None,
-                });
-            }
-            row
         })
         .collect();
     // Keep the cached rows of methods this run does not use, for a later run that does.

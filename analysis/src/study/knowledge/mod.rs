@@ -50,6 +50,7 @@ use crate::image_io::read_image;
 use crate::methods::Context;
 use crate::methods::cbc::{Cbc, ShapeModel, ShapePrior, Substitute};
 use crate::methods::{self, Method};
+use crate::result::EstimateRecord;
 
 /// One CbC estimate at one knowledge level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -475,9 +476,9 @@ fn cbc_rows(
                     };
                     let mut ctx = base.clone();
                     ctx.shape = Some(Arc::new(prior));
-                    let estimate = cbc.estimate(&image, &ctx);
+                    let record = EstimateRecord::of(&cbc.estimate(&image, &ctx), &ctx, Some(com));
                     let model = &job.model;
-                    let mut row = KnowledgeRow {
+                    let row = KnowledgeRow {
                         model: model.stem.clone(),
                         coords: model.coords,
                         name: model.name.clone(),
@@ -489,28 +490,15 @@ fn cbc_rows(
                         range_scale: l.range_scale,
                         iou: a.error.iou,
                         hausdorff: a.error.hausdorff,
-                        u: None,
-                        v: None,
-                        cee_px: None,
-                        cee_rel: None,
+                        u: record.u,
+                        v: record.v,
+                        cee_px: record.cee_px,
+                        cee_rel: record.cee_rel(bounding),
                         blind_method: best.map(|r| r.method.clone()),
                         blind_cee_px: best.and_then(|r| r.cee_px),
-                        refusal: None,
-                        refusal_message: None,
+                        refusal: record.refusal_code,
+                        refusal_message: record.refusal_message,
                     };
-                    match estimate {
-                        Ok(e) => {
-                            let cee = e.cee(com);
-                            row.u = Some(e.u);
-                            row.v = Some(e.v);
-                            row.cee_px = Some(cee);
-                            row.cee_rel = Some(cee / bounding);
-                        }
-                        Err(r) => {
-                            row.refusal = Some(r.code().to_string());
-                            row.refusal_message = Some(r.to_string());
-                        }
-                    }
                     (key_of(l), row)
                 })
                 .collect();
