@@ -15,6 +15,26 @@ pub fn bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     })?)
 }
 
+/// Encodes `img` as PNG and writes it to `path` atomically.
+pub fn png<P: image::PixelWithColorType>(
+    path: &Path,
+    img: &image::ImageBuffer<P, Vec<P::Subpixel>>,
+) -> Result<()>
+where
+    [P::Subpixel]: image::EncodableLayout,
+{
+    let mut encoded = Vec::new();
+    img.write_to(
+        &mut std::io::Cursor::new(&mut encoded),
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| AnalysisError::Output {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })?;
+    bytes(path, &encoded)
+}
+
 /// Writes `text` to `path` atomically.
 pub fn text(path: &Path, text: &str) -> Result<()> {
     bytes(path, text.as_bytes())

@@ -6,10 +6,12 @@
 
 pub mod atomic_write;
 pub mod compare;
+pub mod contact_sheet;
 pub mod csv;
 pub mod ellipse;
 pub mod error;
 pub mod fft;
+pub mod figure;
 pub mod image_io;
 pub mod lighting;
 pub mod methods;

@@ -18,7 +18,6 @@
 //! Text is set in DejaVu Sans, embedded in the binary, so figures look the same everywhere.
 
 use std::path::{Path, PathBuf};
-use std::sync::Once;
 
 use image::{Rgb, RgbImage};
 use plotters::coord::Shift;
@@ -31,22 +30,10 @@ use super::selection::SelectionEvaluation;
 use super::sweep_results::{SummaryRow, SweepResults};
 use super::table::Row;
 use super::view::View;
+use crate::contact_sheet::{self, SheetLayout, SheetTile};
 use crate::error::{AnalysisError, Result};
-use crate::image_io::read_image;
+use crate::image_io::{Image, read_image};
 use crate::overlay::{cross, dot};
-
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-static REGISTER: Once = Once::new();
-
-/// Registers the bundled font with plotters (once).
-pub(crate) fn register_font() {
-    REGISTER.call_once(|| {
-        // The font is a fixed asset of this crate: failing to parse it is a build defect.
-        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-            .map_err(|_| ())
-            .expect("the embedded DejaVu Sans font parses");
-    });
-}
 
 /// The colour of the `k`-th method of a study (a colour-blind-safe palette, Okabe–Ito).
 pub fn method_colour(k: usize) -> RGBColor {
@@ -88,40 +75,7 @@ pub fn viridis(t: f64) -> RGBColor {
     RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
 }
 
-/// Draws the same figure to `STEM.png` and `STEM.svg`.
-macro_rules! png_and_svg {
-    ($dir:expr, $stem:expr, $size:expr, |$root:ident| $draw:expr) => {{
-        let png = $dir.join(format!("{}.png", $stem));
-        let svg = $dir.join(format!("{}.svg", $stem));
-        let fail = |path: &Path, e: String| AnalysisError::Output {
-            path: path.to_owned(),
-            message: e,
-        };
-        {
-            let (w, h): (u32, u32) = $size;
-            let mut buf = vec![255u8; w as usize * h as usize * 3];
-            {
-                let $root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-                $draw.map_err(|e| fail(&png, e.to_string()))?;
-                $root.present().map_err(|e| fail(&png, e.to_string()))?;
-            }
-            save_png(
-                &png,
-                RgbImage::from_raw(w, h, buf).expect("buffer of the figure's size"),
-            )?;
-        }
-        {
-            let tmp = renderer::output::temporary_sibling(&svg);
-            {
-                let $root = SVGBackend::new(&tmp, $size).into_drawing_area();
-                $draw.map_err(|e| fail(&svg, e.to_string()))?;
-                $root.present().map_err(|e| fail(&svg, e.to_string()))?;
-            }
-            std::fs::rename(&tmp, &svg).map_err(|e| AnalysisError::io(&svg, e))?;
-        }
-        vec![png, svg]
-    }};
-}
+use crate::figure::png_and_svg;
 
 type DrawResult<DB> =
     std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -532,113 +486,89 @@ fn contact_sheet(
     views: &[View],
     renders: &Path,
 ) -> Result<()> {
-    let models = sheet_models(rows);
     let tile = 256u32;
-    let label = 22u32;
-    let mut sheet = RgbImage::from_pixel(
-        tile * views.len() as u32,
-        (tile + label) * models.len().max(1) as u32,
-        Rgb([255, 255, 255]),
-    );
-    for (i, (model, _)) in models.iter().enumerate() {
-        for (j, view) in views.iter().enumerate() {
-            let stem = format!("{model}_{view}");
-            let Ok(img) = read_image(&renders.join(format!("{stem}.png"))) else {
-                continue;
-            };
-            let scale = tile as f64 / img.width.max(img.height) as f64;
-            let (lo, hi) = img.min_max();
-            let gain = if hi > lo { 255.0 / (hi - lo) } else { 0.0 };
-            let mut t = RgbImage::new(tile, tile);
-            for (x, y, p) in t.enumerate_pixels_mut() {
-                // Box-average the source pixels under the tile pixel.
-                let (u0, v0) = (x as f64 / scale, y as f64 / scale);
-                let (u1, v1) = ((x + 1) as f64 / scale, (y + 1) as f64 / scale);
-                let (mut s, mut n) = (0.0f32, 0u32);
-                for v in (v0 as usize)..(v1.ceil() as usize).min(img.height) {
-                    for u in (u0 as usize)..(u1.ceil() as usize).min(img.width) {
-                        s += img.get(u, v);
-                        n += 1;
-                    }
-                }
-                let g = if n > 0 {
-                    ((s / n as f32 - lo) * gain).clamp(0.0, 255.0) as u8
-                } else {
-                    0
-                };
-                *p = Rgb([g, g, g]);
-            }
-            for r in rows.iter().filter(|r| &r.model == model && r.view == *view) {
-                if let (Some(u), Some(v)) = (r.u, r.v) {
-                    let k = methods.iter().position(|m| m == &r.method).unwrap_or(0);
-                    let RGBColor(a, b, c) = method_colour(k);
-                    dot(&mut t, u * scale, v * scale, 2.5, Rgb([a, b, c]));
-                }
-            }
-            if let Some(r) = rows.iter().find(|r| &r.model == model && r.view == *view) {
-                cross(
-                    &mut t,
-                    r.com_u * scale,
-                    r.com_v * scale,
-                    6.0,
-                    Rgb([255, 255, 255]),
-                );
-            }
-            image::imageops::replace(
-                &mut sheet,
-                &t,
-                (j as u32 * tile) as i64,
-                (i as u32 * (tile + label) + label) as i64,
-            );
-        }
-    }
-    // Labels: drawn with plotters over the finished bitmap.
-    {
-        let (w, h) = sheet.dimensions();
-        let mut buf = sheet.into_raw();
-        {
-            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-            let draw = || -> DrawResult<BitMapBackend> {
-                for (i, (model, name)) in models.iter().enumerate() {
-                    for (j, view) in views.iter().enumerate() {
-                        let y = (i as u32 * (tile + label)) as i32 + 3;
-                        let x = (j as u32 * tile) as i32 + 4;
-                        root.draw(&Text::new(
-                            format!("{model} {name} · {view}"),
-                            (x, y),
-                            ("sans-serif", 14),
-                        ))?;
-                    }
-                }
-                root.present()
-            };
-            draw().map_err(|e| AnalysisError::Output {
-                path: path.to_owned(),
-                message: e.to_string(),
-            })?;
-        }
-        save_png(path, RgbImage::from_raw(w, h, buf).expect("same size"))?;
-    }
-    Ok(())
+    let cells: Vec<Vec<SheetTile>> = sheet_models(rows)
+        .iter()
+        .map(|(model, name)| {
+            views
+                .iter()
+                .map(|view| {
+                    let label = format!("{model} {name} · {view}");
+                    let render = renders.join(format!("{model}_{view}.png"));
+                    let pixels = read_image(&render).ok().map(|img| {
+                        let on_model = |r: &&Row| &r.model == model && r.view == *view;
+                        sheet_tile(&img, tile, rows.iter().filter(on_model), methods)
+                    });
+                    (label, pixels)
+                })
+                .collect()
+        })
+        .collect();
+    let layout = SheetLayout {
+        tile,
+        columns: 1,
+        gap: 0,
+        label_height: 22,
+        font_px: 14,
+        background: Rgb([255, 255, 255]),
+        ink: Rgb([0, 0, 0]),
+    };
+    contact_sheet::write(path, &layout, &cells)
 }
 
-/// Encodes `img` as PNG and writes it to `path` atomically.
-pub(crate) fn save_png(path: &Path, img: RgbImage) -> Result<()> {
-    let mut bytes = Vec::new();
-    img.write_to(
-        &mut std::io::Cursor::new(&mut bytes),
-        image::ImageFormat::Png,
-    )
-    .map_err(|e| AnalysisError::Output {
-        path: path.to_owned(),
-        message: e.to_string(),
-    })?;
-    crate::atomic_write::bytes(path, &bytes)
+/// One render on the contact sheet: box-averaged to `tile` pixels, stretched from its darkest
+/// to its brightest pixel, with each method's estimate (a dot in its colour) and the truth (a
+/// white cross).
+fn sheet_tile<'a>(
+    img: &Image,
+    tile: u32,
+    rows: impl Iterator<Item = &'a Row> + Clone,
+    methods: &[String],
+) -> RgbImage {
+    let scale = tile as f64 / img.width.max(img.height) as f64;
+    let (lo, hi) = img.min_max();
+    let gain = if hi > lo { 255.0 / (hi - lo) } else { 0.0 };
+    let mut t = RgbImage::new(tile, tile);
+    for (x, y, p) in t.enumerate_pixels_mut() {
+        // Box-average the source pixels under the tile pixel.
+        let (u0, v0) = (x as f64 / scale, y as f64 / scale);
+        let (u1, v1) = ((x + 1) as f64 / scale, (y + 1) as f64 / scale);
+        let (mut s, mut n) = (0.0f32, 0u32);
+        for v in (v0 as usize)..(v1.ceil() as usize).min(img.height) {
+            for u in (u0 as usize)..(u1.ceil() as usize).min(img.width) {
+                s += img.get(u, v);
+                n += 1;
+            }
+        }
+        let g = if n > 0 {
+            ((s / n as f32 - lo) * gain).clamp(0.0, 255.0) as u8
+        } else {
+            0
+        };
+        *p = Rgb([g, g, g]);
+    }
+    for r in rows.clone() {
+        if let (Some(u), Some(v)) = (r.u, r.v) {
+            let k = methods.iter().position(|m| m == &r.method).unwrap_or(0);
+            let RGBColor(a, b, c) = method_colour(k);
+            dot(&mut t, u * scale, v * scale, 2.5, Rgb([a, b, c]));
+        }
+    }
+    if let Some(r) = rows.clone().next() {
+        cross(
+            &mut t,
+            r.com_u * scale,
+            r.com_v * scale,
+            6.0,
+            Rgb([255, 255, 255]),
+        );
+    }
+    t
 }
 
 /// Writes every figure of a study into `OUT/plots/`; returns the files written.
 pub fn write_all(out: &Path, results: &StudyResults, renders: &Path) -> Result<Vec<PathBuf>> {
-    register_font();
+    crate::figure::register();
     let dir = out.join("plots");
     std::fs::create_dir_all(&dir).map_err(|e| AnalysisError::io(&dir, e))?;
     let mut files = Vec::new();
@@ -861,7 +791,7 @@ fn sweep_figure<DB: DrawingBackend>(
 
 /// Writes the sweep figure (`plots/sweep_<parameter>.png/svg`) into `out`.
 pub fn write_sweep(out: &Path, res: &SweepResults) -> Result<Vec<PathBuf>> {
-    register_font();
+    crate::figure::register();
     let dir = out.join("plots");
     std::fs::create_dir_all(&dir).map_err(|e| AnalysisError::io(&dir, e))?;
     let mut panels: Vec<Option<u8>> = res.layers.iter().map(|&l| Some(l)).collect();

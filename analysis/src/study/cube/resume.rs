@@ -63,7 +63,8 @@ pub fn up_to_date(dir: &Path, stem: &str, hash: &str) -> Option<ModelRecord> {
 /// views in `columns` columns.
 pub fn sheet_hash(records: &[ModelRecord], tile: u32, columns: u32) -> String {
     let joined: String = records.iter().map(|r| r.recipe_hash.as_str()).collect();
-    fnv64(format!("{joined}/{tile}/{columns}").as_bytes())
+    // `sheet-2`: the layout of `crate::contact_sheet` (a sheet drawn before it is redrawn).
+    fnv64(format!("{joined}/{tile}/{columns}/sheet-2").as_bytes())
 }
 
 /// The contact-sheet fingerprint recorded in an earlier `cube.json`, if any.

@@ -1,15 +1,16 @@
 //! The contact sheet: every model of the cube seen along the three axes, for a person to look
 //! at. Orthographic ray casting through [`Body::intersect`] with Lambert shading (light 30°
-//! off the view direction), one 8-bit grey tile per view, models labelled by coordinates.
+//! off the view direction), one 8-bit grey tile per view, models labelled by coordinates,
+//! composed by [`crate::contact_sheet`].
 
 use std::path::Path;
 
 use glam::{DVec3, Vec3A};
-use image::{GrayImage, Luma};
+use image::{Rgb, RgbImage};
 
+use crate::contact_sheet::{self, SheetLayout, SheetTile};
 use crate::error::{AnalysisError, Result};
 use renderer::geometry::{Body, TriMesh};
-use renderer::output::write_atomically;
 
 /// Three views of one model, `tile × tile` pixels each, row-major grey values.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,46 +58,8 @@ pub fn render_views(mesh: &TriMesh, tile: u32) -> Views {
     Views { tile, pixels }
 }
 
-/// 3×5 pixel glyphs for digits and '-', one row per `u8` (3 low bits, MSB left).
-fn glyph(ch: char) -> [u8; 5] {
-    match ch {
-        '0' => [7, 5, 5, 5, 7],
-        '1' => [2, 6, 2, 2, 7],
-        '2' => [7, 1, 7, 4, 7],
-        '3' => [7, 1, 7, 1, 7],
-        '4' => [5, 5, 7, 1, 1],
-        '5' => [7, 4, 7, 1, 7],
-        '6' => [7, 4, 7, 5, 7],
-        '7' => [7, 1, 1, 1, 1],
-        '8' => [7, 5, 7, 5, 7],
-        '9' => [7, 5, 7, 1, 7],
-        '-' => [0, 0, 7, 0, 0],
-        _ => [0; 5],
-    }
-}
-
-fn draw_text(img: &mut GrayImage, x0: u32, y0: u32, text: &str, scale: u32) {
-    for (k, ch) in text.chars().enumerate() {
-        let g = glyph(ch);
-        for (row, bits) in g.iter().enumerate() {
-            for col in 0..3 {
-                if bits & (4 >> col) != 0 {
-                    for dy in 0..scale {
-                        for dx in 0..scale {
-                            let x = x0 + (k as u32 * 4 + col) * scale + dx;
-                            let y = y0 + row as u32 * scale + dy;
-                            if x < img.width() && y < img.height() {
-                                img.put_pixel(x, y, Luma([255]));
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// Lays out labelled views in a grid (`columns` models per row) and writes the PNG atomically.
+/// Lays out the labelled views in a grid (`columns` models a row) and writes the PNG
+/// atomically: one cell a model, its label above its +x view.
 pub fn write_contact_sheet(path: &Path, models: &[(String, Views)], columns: u32) -> Result<()> {
     let Some(tile) = models.first().map(|m| m.1.tile) else {
         return Err(AnalysisError::Output {
@@ -104,39 +67,34 @@ pub fn write_contact_sheet(path: &Path, models: &[(String, Views)], columns: u32
             message: "no models to show".into(),
         });
     };
-    let label_h = 14;
-    let gap = 8;
-    let cell_w = 3 * tile + gap;
-    let cell_h = tile + label_h + gap / 2;
-    let rows = (models.len() as u32).div_ceil(columns);
-    let mut img = GrayImage::from_pixel(columns * cell_w + gap, rows * cell_h + gap, Luma([12]));
-    for (n, (label, views)) in models.iter().enumerate() {
-        let (cx, cy) = (n as u32 % columns, n as u32 / columns);
-        let x0 = gap + cx * cell_w;
-        let y0 = gap / 2 + cy * cell_h;
-        draw_text(&mut img, x0, y0 + 1, label, 2);
-        for (k, px) in views.pixels.iter().enumerate() {
-            for j in 0..tile {
-                for i in 0..tile {
-                    let v = px[(j * tile + i) as usize];
-                    img.put_pixel(x0 + k as u32 * tile + i, y0 + label_h + j, Luma([v]));
-                }
-            }
-        }
-    }
-    let mut bytes = Vec::new();
-    image::DynamicImage::ImageLuma8(img)
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| AnalysisError::Output {
-            path: path.to_path_buf(),
-            message: e.to_string(),
-        })?;
-    Ok(write_atomically(path, |w| {
-        std::io::Write::write_all(w, &bytes)
-    })?)
+    let cells: Vec<Vec<SheetTile>> = models
+        .iter()
+        .map(|(label, views)| {
+            views
+                .pixels
+                .iter()
+                .enumerate()
+                .map(|(k, grey)| {
+                    let rgb = RgbImage::from_fn(tile, tile, |i, j| {
+                        let v = grey[(j * tile + i) as usize];
+                        Rgb([v, v, v])
+                    });
+                    let label = if k == 0 { label.clone() } else { String::new() };
+                    (label, Some(rgb))
+                })
+                .collect()
+        })
+        .collect();
+    let layout = SheetLayout {
+        tile,
+        columns,
+        gap: 8,
+        label_height: 18,
+        font_px: 13,
+        background: Rgb([12, 12, 12]),
+        ink: Rgb([255, 255, 255]),
+    };
+    contact_sheet::write(path, &layout, &cells)
 }
 
 #[cfg(test)]

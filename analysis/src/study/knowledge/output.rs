@@ -20,8 +20,9 @@ use super::KnowledgeRow;
 use crate::atomic_write;
 use crate::csv::{CsvTable, num, opt_text, plain, text};
 use crate::error::{AnalysisError, Result};
+use crate::figure::png_and_svg;
 use crate::study::cube::spec::Coord;
-use crate::study::plots::{method_colour, register_font, save_png};
+use crate::study::plots::method_colour;
 use crate::study::spec::{RenderPlan, StudySpec};
 use crate::study::table::{Row, write_results};
 use crate::study::view::View;
@@ -365,34 +366,15 @@ fn write_figure(
     rows: &[KnowledgeRow],
     crossovers: &[Crossover],
 ) -> Result<Vec<PathBuf>> {
-    register_font();
+    crate::figure::register();
     std::fs::create_dir_all(dir).map_err(|e| AnalysisError::io(dir, e))?;
-    let stem = "knowledge_cee_vs_shape_error";
     let size = (1200u32, 380 * crossovers.len().max(1) as u32);
-    let png = dir.join(format!("{stem}.png"));
-    let svg = dir.join(format!("{stem}.svg"));
-    let fail = |path: &Path, e: String| AnalysisError::Output {
-        path: path.to_owned(),
-        message: e,
-    };
-    let mut buf = vec![255u8; size.0 as usize * size.1 as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        figure(&root, rows, crossovers).map_err(|e| fail(&png, e.to_string()))?;
-        root.present().map_err(|e| fail(&png, e.to_string()))?;
-    }
-    save_png(
-        &png,
-        image::RgbImage::from_raw(size.0, size.1, buf).expect("buffer of the figure's size"),
-    )?;
-    let tmp = renderer::output::temporary_sibling(&svg);
-    {
-        let root = SVGBackend::new(&tmp, size).into_drawing_area();
-        figure(&root, rows, crossovers).map_err(|e| fail(&svg, e.to_string()))?;
-        root.present().map_err(|e| fail(&svg, e.to_string()))?;
-    }
-    std::fs::rename(&tmp, &svg).map_err(|e| AnalysisError::io(&svg, e))?;
-    Ok(vec![png, svg])
+    Ok(png_and_svg!(
+        dir,
+        "knowledge_cee_vs_shape_error",
+        size,
+        |root| { figure(&root, rows, crossovers) }
+    ))
 }
 
 fn px(x: Option<f64>) -> String {
