@@ -34,6 +34,35 @@ pub struct SheetLayout {
     pub ink: Rgb<u8>,
 }
 
+impl SheetLayout {
+    /// Light tiles on a dark sheet, a cell's label in white (the shape cube's sheet of
+    /// renders without estimates): 8-px gaps, 13-px labels.
+    pub fn dark(tile: u32, columns: u32) -> Self {
+        Self {
+            tile,
+            columns,
+            gap: 8,
+            label_height: 18,
+            font_px: 13,
+            background: Rgb([12, 12, 12]),
+            ink: Rgb([255, 255, 255]),
+        }
+    }
+
+    /// Tiles edge to edge on white, labels in black (the study's sheet of renders with
+    /// estimates): 14-px labels in a 22-px strip.
+    pub fn light(tile: u32, columns: u32) -> Self {
+        Self {
+            gap: 0,
+            label_height: 22,
+            font_px: 14,
+            background: Rgb([255, 255, 255]),
+            ink: Rgb([0, 0, 0]),
+            ..Self::dark(tile, columns)
+        }
+    }
+}
+
 /// One tile of a cell: its label (may be empty) and its pixels (`None`: left as background, as
 /// for an image that could not be read).
 pub type SheetTile = (String, Option<RgbImage>);
@@ -114,13 +143,10 @@ mod tests {
     #[test]
     fn tiles_land_where_the_layout_says() {
         let layout = SheetLayout {
-            tile: 10,
-            columns: 2,
             gap: 4,
             label_height: 6,
             font_px: 5,
-            background: Rgb([0, 0, 0]),
-            ink: Rgb([255, 255, 255]),
+            ..SheetLayout::dark(10, 2)
         };
         let red = RgbImage::from_pixel(10, 10, Rgb([255, 0, 0]));
         let cells = vec![
@@ -141,13 +167,10 @@ mod tests {
     #[test]
     fn labels_are_drawn_in_their_strip() {
         let layout = SheetLayout {
-            tile: 40,
-            columns: 1,
             gap: 0,
             label_height: 16,
             font_px: 12,
-            background: Rgb([0, 0, 0]),
-            ink: Rgb([255, 255, 255]),
+            ..SheetLayout::dark(40, 1)
         };
         let sheet = compose(&layout, &[vec![("1-5-5".into(), None)]]).unwrap();
         let inked =

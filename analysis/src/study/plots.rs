@@ -504,16 +504,7 @@ fn contact_sheet(
                 .collect()
         })
         .collect();
-    let layout = SheetLayout {
-        tile,
-        columns: 1,
-        gap: 0,
-        label_height: 22,
-        font_px: 14,
-        background: Rgb([255, 255, 255]),
-        ink: Rgb([0, 0, 0]),
-    };
-    contact_sheet::write(path, &layout, &cells)
+    contact_sheet::write(path, &SheetLayout::light(tile, 1), &cells)
 }
 
 /// One render on the contact sheet: box-averaged to `tile` pixels, stretched from its darkest

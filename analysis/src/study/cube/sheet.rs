@@ -85,16 +85,7 @@ pub fn write_contact_sheet(path: &Path, models: &[(String, Views)], columns: u32
                 .collect()
         })
         .collect();
-    let layout = SheetLayout {
-        tile,
-        columns,
-        gap: 8,
-        label_height: 18,
-        font_px: 13,
-        background: Rgb([12, 12, 12]),
-        ink: Rgb([255, 255, 255]),
-    };
-    contact_sheet::write(path, &layout, &cells)
+    contact_sheet::write(path, &SheetLayout::dark(tile, columns), &cells)
 }
 
 #[cfg(test)]
