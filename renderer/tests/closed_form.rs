@@ -15,10 +15,13 @@ use std::path::PathBuf;
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
-use renderer::closed_form::{SphereImage, centre_of_brightness, sphere_image};
+use renderer::closed_form::centre_of_brightness;
 use renderer::integrator::{Layers, render};
-use renderer::scene::{CameraSpec, LookAt, SceneSpec, ShapeSpec, SunSpec};
+use renderer::scene::{SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
+
+mod common;
+use common::{exact_sphere_image, off_centre_camera};
 
 struct Errors {
     mean_rel: f64,
@@ -42,14 +45,7 @@ fn scene(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Option<
     let mut spec = SceneSpec {
         name: "t".into(),
         seed: 11,
-        camera: CameraSpec {
-            resolution: [176, 128],
-            fov_deg: 10.0,
-            position: DVec3::new(0.5, -20.0, 0.3),
-            look_at: LookAt::Point(DVec3::new(-0.6, 0.0, 0.45)),
-            up: DVec3::new(0.1, 0.0, 1.0),
-            distortion: None,
-        },
+        camera: off_centre_camera(None),
         sun: SunSpec {
             irradiance: 1.7,
             ..SunSpec::phase_azimuth(phase, azimuth)
@@ -66,24 +62,10 @@ fn scene(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Option<
     spec
 }
 
-/// The closed-form image of the unit sphere at the origin that `world` renders (16² samples
-/// of each pixel's footprint).
-fn exact_image(world: &World, brdf: &BrdfSpec) -> SphereImage {
-    sphere_image(
-        &world.camera,
-        DVec3::ZERO,
-        1.0,
-        world.sun.direction,
-        world.sun.irradiance,
-        brdf,
-        16,
-    )
-}
-
 fn compare(brdf: &BrdfSpec, phase: f64, azimuth: f64, body: &Body, target: Option<f64>) -> Errors {
     let world = World::new(scene(brdf, phase, azimuth, body, target)).unwrap();
     let img = render(&world, spp_for(phase), Layers::default(), &|_| {});
-    let exact = exact_image(&world, brdf);
+    let exact = exact_sphere_image(&world, brdf, 16);
     let peak = exact.radiance.iter().cloned().fold(0.0, f64::max);
     // Relative errors over fully covered pixels lit by more than 1 % of the peak; pixels the
     // terminator crosses (a kink in the integrand, where values are small) are kept apart.
@@ -229,7 +211,7 @@ fn centroid_target_bounds_the_centroid_errors_of_lambert_spheres() {
             .with_centroid_target(Some(TARGET_PX));
         let world = World::new(spec).unwrap();
         let img = render(&world, CEILING, Layers::default(), &|_| {});
-        let exact = exact_image(&world, &brdf);
+        let exact = exact_sphere_image(&world, &brdf, 16);
         let w = world.camera.width as usize;
         let distance = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
         let cob = distance(

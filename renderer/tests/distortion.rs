@@ -4,15 +4,18 @@
 
 use std::path::Path;
 
-use glam::DVec3;
 use renderer::brdf::BrdfSpec;
 use renderer::camera::distortion::{Brown, Distortion, OpenCv, Owen};
-use renderer::closed_form::{centre_of_brightness, sphere_image};
+use renderer::closed_form::centre_of_brightness;
 use renderer::integrator::{Layers, render};
-use renderer::render::{RenderOptions, render_world};
-use renderer::scene::{CameraSpec, LensSpec, LookAt, SceneSpec, SunSpec};
+use renderer::scene::{LensSpec, SceneSpec, SunSpec};
 use renderer::sidecar::Sidecar;
 use renderer::world::World;
+
+mod common;
+use common::{
+    SceneText, assert_names_file, exact_sphere_image, off_centre_camera, render_into, scene_error,
+};
 
 /// A strongly distorted narrow-angle lens of each model (2–4 px at the corners of a
 /// 10° frame, so that a wrong inverse shows).
@@ -59,22 +62,11 @@ fn lenses() -> Vec<LensSpec> {
     ]
 }
 
-fn camera(lens: Option<LensSpec>) -> CameraSpec {
-    CameraSpec {
-        resolution: [176, 128],
-        fov_deg: 10.0,
-        position: DVec3::new(0.5, -20.0, 0.3),
-        look_at: LookAt::Point(DVec3::new(-0.6, 0.0, 0.45)),
-        up: DVec3::new(0.1, 0.0, 1.0),
-        distortion: lens,
-    }
-}
-
 fn scene(lens: Option<LensSpec>, spp: u32) -> SceneSpec {
     SceneSpec {
         name: "lens".into(),
         seed: 5,
-        camera: camera(lens),
+        camera: off_centre_camera(lens),
         sun: SunSpec {
             irradiance: 1.7,
             ..SunSpec::phase_azimuth(40.0, 120.0)
@@ -142,15 +134,7 @@ fn a_distorted_sphere_matches_its_exact_image() {
         let world = World::new(scene(Some(lens), spp)).unwrap();
         let img = render(&world, spp, Layers::default(), &|_| {});
         let brdf = BrdfSpec::Lambert { albedo: 0.3 };
-        let exact = sphere_image(
-            &world.camera,
-            DVec3::ZERO,
-            1.0,
-            world.sun.direction,
-            world.sun.irradiance,
-            &brdf,
-            16,
-        );
+        let exact = exact_sphere_image(&world, &brdf, 16);
         let peak = exact.radiance.iter().cloned().fold(0.0, f64::max);
         let (mut sum, mut n) = (0.0, 0usize);
         for k in 0..img.radiance.len() {
@@ -181,15 +165,7 @@ fn a_distorted_sphere_matches_its_exact_image() {
         assert!(cob < 0.01, "{name}: CoB {a:?} vs exact {b:?}");
         // The pinhole's exact image is elsewhere: the comparison above sees the distortion.
         let pinhole = World::new(scene(None, 1)).unwrap();
-        let flat = sphere_image(
-            &pinhole.camera,
-            DVec3::ZERO,
-            1.0,
-            pinhole.sun.direction,
-            pinhole.sun.irradiance,
-            &brdf,
-            4,
-        );
+        let flat = exact_sphere_image(&pinhole, &brdf, 4);
         let c = centre_of_brightness(&flat.radiance, w);
         assert!(
             (b[0] - c[0]).hypot(b[1] - c[1]) > 0.05,
@@ -203,11 +179,7 @@ fn the_sidecar_records_the_lens_and_both_projections() {
     let dir = tempfile::tempdir().unwrap();
     let lens = lenses()[1];
     let world = World::new(scene(Some(lens), 4).with_name("lens")).unwrap();
-    let options = RenderOptions {
-        out_dir: dir.path().to_path_buf(),
-        ..RenderOptions::default()
-    };
-    render_world(&world, &options, &|_| {}).unwrap();
+    render_into(&world, dir.path());
     let sc = Sidecar::read(&dir.path().join("lens.json")).unwrap();
     let recorded = sc.lens.expect("the lens is recorded");
     assert_eq!(recorded.distortion, lens.model);
@@ -231,43 +203,22 @@ fn the_sidecar_records_the_lens_and_both_projections() {
 #[test]
 fn a_scene_without_distortion_writes_no_lens() {
     let dir = tempfile::tempdir().unwrap();
-    let world = World::new(scene(None, 2).with_name("pin")).unwrap();
-    let options = RenderOptions {
-        out_dir: dir.path().to_path_buf(),
-        ..RenderOptions::default()
-    };
-    render_world(&world, &options, &|_| {}).unwrap();
+    render_into(
+        &World::new(scene(None, 2).with_name("pin")).unwrap(),
+        dir.path(),
+    );
     let text = std::fs::read_to_string(dir.path().join("pin.json")).unwrap();
     assert!(!text.contains("lens") && !text.contains("com_px_pinhole"));
 }
 
-const GOOD: &str = r#"
-name = "ok"
-[camera]
-resolution = [64, 48]
-fov_deg = 10.0
-position = [0.0, -20.0, 0.0]
-look_at_com = true
-up = [0.0, 0.0, 1.0]
-DISTORTION
-[sun]
-phase_deg = 30.0
-[body]
-sphere = { radius = 1.0 }
-brdf = { model = "lambert", albedo = 0.2 }
-"#;
-
+/// The scene of the `camera.distortion` checks (64×48 px, no `[render]` table) with `line`
+/// in its `[camera]` table.
 fn with_distortion(line: &str) -> String {
-    GOOD.replace("DISTORTION", line)
+    SceneText::sphere("ok", [64, 48]).camera_line(line).text()
 }
 
 fn error_of(line: &str) -> String {
-    match SceneSpec::parse(&with_distortion(line), Path::new("scenes/lens.toml"))
-        .and_then(World::new)
-    {
-        Ok(_) => panic!("accepted: {line}"),
-        Err(e) => e.to_string(),
-    }
+    scene_error(&with_distortion(line), "scenes/lens.toml")
 }
 
 #[test]
@@ -330,11 +281,7 @@ fn bad_distortion_tables_name_the_file_and_key() {
         ),
     ];
     for (line, expected) in cases {
-        let msg = error_of(line);
-        assert!(msg.contains("scenes/lens.toml"), "{msg}");
-        for e in expected {
-            assert!(msg.contains(e), "{line}: {msg:?} lacks {e:?}");
-        }
+        assert_names_file(&error_of(line), "scenes/lens.toml", expected);
     }
     let msg = error_of(
         r#"distortion = { model = "brown", k1 = 0.0, k2 = 0.0, k3 = 0.0, p1 = 0.0, p2 = 0.0, fx = -3.0 }"#,

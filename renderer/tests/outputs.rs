@@ -3,16 +3,18 @@
 //! [`write_scene`] is the in-code scene of [`spec`], which one test checks).
 
 use std::fs;
-use std::path::Path;
-use std::process::Command;
+use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
 use renderer::format::image::read_exr;
-use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{ImageFormat, OutputSpec, SceneSpec, SensorSpec, ShapeSpec, SunSpec};
 use renderer::sidecar::Sidecar;
 use renderer::world::World;
+use tempfile::TempDir;
+
+mod common;
+use common::{SceneText, TETRAHEDRON_OBJ, render_into, render_scene_command, write_file};
 
 /// The test scene: a Lambertian unit sphere off the origin, seen from 20 units at 80×60 px.
 fn spec(name: &str) -> SceneSpec {
@@ -32,64 +34,43 @@ fn spec(name: &str) -> SceneSpec {
         .with_sampling(16, 1)
 }
 
-/// Renders `spec` into `out` as a library call.
-fn render_in_code(spec: SceneSpec, out: &Path) {
-    let world = World::new(spec).unwrap();
-    let options = RenderOptions {
-        out_dir: out.to_path_buf(),
-        ..RenderOptions::default()
-    };
-    render_world(&world, &options, &|_| {}).unwrap();
+/// Renders `specs` as library calls into the folder `out` of a new temporary folder; returns
+/// both.
+fn render_in_code(specs: impl IntoIterator<Item = SceneSpec>) -> (TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    for spec in specs {
+        render_into(&World::new(spec).unwrap(), &out);
+    }
+    (dir, out)
 }
 
-fn write_scene(dir: &Path, name: &str, extra: &str, sensor: &str) -> std::path::PathBuf {
-    let text = format!(
-        r#"
-name = "{name}"
-seed = 3
-[camera]
-resolution = [80, 60]
-fov_deg = 10.0
-position = [0.0, -20.0, 0.0]
-look_at_com = true
-up = [0.0, 0.0, 1.0]
-[sun]
-phase_deg = 40.0
-azimuth_deg = 90.0
-[body]
-sphere = {{ radius = 1.0, center = [0.2, 0.0, -0.1] }}
-brdf = {{ model = "lambert", albedo = 0.2 }}
-[render]
-spp = 16
-max_bounces = 1
-{extra}
-{sensor}
-"#
-    );
-    let path = dir.join(format!("{name}.toml"));
-    fs::write(&path, text).unwrap();
-    path
+/// The sphere line of [`spec`]'s scene file.
+const SPHERE: &str = "sphere = { radius = 1.0, center = [0.2, 0.0, -0.1] }";
+
+/// Writes [`spec`]`(name)` as the scene file `name.toml` in `dir`, with `appended` tables.
+fn write_scene(dir: &Path, name: &str, appended: &str) -> PathBuf {
+    let text = SceneText::sphere(name, [80, 60])
+        .seed(3)
+        .sun("phase_deg = 40.0\nazimuth_deg = 90.0")
+        .shape(SPHERE)
+        .render(16, 1)
+        .append(appended)
+        .text();
+    write_file(dir, &format!("{name}.toml"), text)
 }
 
 fn render_scene(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_render-scene"))
-        .args(args)
-        .output()
-        .unwrap()
+    render_scene_command().args(args).output().unwrap()
 }
 
 #[test]
 fn a_render_writes_exr_png_and_a_truthful_sidecar() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    render_in_code(
-        spec("a").with_output(OutputSpec {
-            depth: true,
-            normals: true,
-            mask: true,
-        }),
-        &out,
-    );
+    let (_dir, out) = render_in_code([spec("a").with_output(OutputSpec {
+        depth: true,
+        normals: true,
+        mask: true,
+    })]);
 
     let sc = Sidecar::read(&out.join("a.json")).unwrap();
     // The camera looks at the centre of mass: it projects to the image centre.
@@ -134,22 +115,16 @@ fn a_render_writes_exr_png_and_a_truthful_sidecar() {
 
 #[test]
 fn sixteen_bit_png_stores_the_dn_and_jpeg_is_written() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    render_in_code(
+    let (_dir, out) = render_in_code([
         spec("b").with_sensor(SensorSpec {
             bits: 12,
             ..SensorSpec::default()
         }),
-        &out,
-    );
-    render_in_code(
         spec("c").with_sensor(SensorSpec {
             format: ImageFormat::Jpeg { quality: 80 },
             ..SensorSpec::default()
         }),
-        &out,
-    );
+    ]);
     let png = image::open(out.join("b.png")).unwrap().into_luma16();
     let max = *png.as_raw().iter().max().unwrap();
     assert!((max as f64 - 0.9 * 4095.0).abs() <= 0.5, "{max}");
@@ -161,9 +136,12 @@ fn sixteen_bit_png_stores_the_dn_and_jpeg_is_written() {
 #[test]
 fn a_failing_scene_does_not_stop_the_others_and_fails_the_run() {
     let dir = tempfile::tempdir().unwrap();
-    let good = write_scene(dir.path(), "good", "", "");
-    let bad = dir.path().join("bad.toml");
-    fs::write(&bad, "name = \"bad\"\n[camera]\nresolution = [1, 1]\n").unwrap();
+    let good = write_scene(dir.path(), "good", "");
+    let bad = write_file(
+        dir.path(),
+        "bad.toml",
+        "name = \"bad\"\n[camera]\nresolution = [1, 1]\n",
+    );
     let out = dir.path().join("out");
     let o = render_scene(&[
         bad.to_str().unwrap(),
@@ -185,7 +163,7 @@ fn a_failing_scene_does_not_stop_the_others_and_fails_the_run() {
 #[test]
 fn spp_override_is_used_and_recorded() {
     let dir = tempfile::tempdir().unwrap();
-    let s = write_scene(dir.path(), "d", "", "");
+    let s = write_scene(dir.path(), "d", "");
     let out = dir.path().join("out");
     let o = render_scene(&[
         s.to_str().unwrap(),
@@ -212,7 +190,7 @@ fn spp_override_is_used_and_recorded() {
 #[test]
 fn the_scene_file_is_the_scene_built_in_code() {
     let dir = tempfile::tempdir().unwrap();
-    let path = write_scene(dir.path(), "e", "", "");
+    let path = write_scene(dir.path(), "e", "");
     let parsed = SceneSpec::load(&path).unwrap();
     let built = SceneSpec {
         path: path.clone(),
@@ -225,18 +203,16 @@ fn the_scene_file_is_the_scene_built_in_code() {
 #[test]
 fn resolved_prints_the_resolved_scene_and_renders_nothing() {
     let dir = tempfile::tempdir().unwrap();
-    fs::write(
-        dir.path().join("body.obj"),
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n",
-    )
-    .unwrap();
-    let sphere = write_scene(dir.path(), "f", "", "[output]\nmask = true");
-    let text = fs::read_to_string(&sphere).unwrap().replace(
-        "sphere = { radius = 1.0, center = [0.2, 0.0, -0.1] }",
-        "mesh = \"body.obj\"",
+    write_file(dir.path(), "body.obj", TETRAHEDRON_OBJ);
+    let sphere = write_scene(dir.path(), "f", "[output]\nmask = true");
+    let text = fs::read_to_string(&sphere)
+        .unwrap()
+        .replace(SPHERE, "mesh = \"body.obj\"");
+    let mesh = write_file(
+        dir.path(),
+        "g.toml",
+        text.replace("name = \"f\"", "name = \"g\""),
     );
-    let mesh = dir.path().join("g.toml");
-    fs::write(&mesh, text.replace("name = \"f\"", "name = \"g\"")).unwrap();
     let o = render_scene(&[
         sphere.to_str().unwrap(),
         mesh.to_str().unwrap(),

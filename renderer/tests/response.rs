@@ -3,37 +3,24 @@
 
 use std::path::Path;
 
-use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{Response, SceneSpec};
 use renderer::sidecar::Sidecar;
 use renderer::world::World;
 
-const SCENE: &str = r#"
-name = "resp"
-seed = 4
-[camera]
-resolution = [48, 40]
-fov_deg = 10.0
-position = [0.0, -20.0, 0.0]
-look_at_com = true
-up = [0.0, 0.0, 1.0]
-[sun]
-phase_deg = 30.0
-[body]
-sphere = { radius = 1.0 }
-brdf = { model = "lambert", albedo = 0.2 }
-[render]
-spp = 4
-max_bounces = 1
-[sensor]
-RESPONSE
-"#;
+mod common;
+use common::{SceneText, assert_names_file, render_into, scene_error};
+
+/// The scene with `line` in its `[sensor]` table: 48×40 px, seed 4, 4 spp.
+fn scene_text(line: &str) -> String {
+    SceneText::sphere("resp", [48, 40])
+        .seed(4)
+        .render(4, 1)
+        .sensor(line)
+        .text()
+}
 
 fn parse(line: &str) -> renderer::Result<SceneSpec> {
-    SceneSpec::parse(
-        &SCENE.replace("RESPONSE", line),
-        Path::new("scenes/resp.toml"),
-    )
+    SceneSpec::parse(&scene_text(line), Path::new("scenes/resp.toml"))
 }
 
 #[test]
@@ -51,12 +38,7 @@ fn the_three_responses_parse_and_are_recorded() {
         let again = SceneSpec::parse(&spec.to_toml().unwrap(), Path::new("x.toml")).unwrap();
         assert_eq!(again.sensor, spec.sensor);
         let out = dir.path().join(pngs.len().to_string());
-        let world = World::new(spec).unwrap();
-        let options = RenderOptions {
-            out_dir: out.clone(),
-            ..RenderOptions::default()
-        };
-        render_world(&world, &options, &|_| {}).unwrap();
+        render_into(&World::new(spec).unwrap(), &out);
         let sc = Sidecar::read(&out.join("resp.json")).unwrap();
         assert_eq!(sc.sensor.unwrap().response, Some(expected));
         pngs.push((
@@ -79,14 +61,8 @@ fn bad_responses_name_the_file_and_key() {
         ("response = { gamma = 0.0 }", "sensor.response.gamma"),
         ("response = { gamma = nan }", "sensor.response.gamma"),
     ] {
-        let msg = match parse(line).and_then(World::new) {
-            Ok(_) => panic!("accepted {line}"),
-            Err(e) => e.to_string(),
-        };
-        assert!(
-            msg.contains("scenes/resp.toml") && msg.contains(expected),
-            "{line}: {msg}"
-        );
+        let msg = scene_error(&scene_text(line), "scenes/resp.toml");
+        assert_names_file(&msg, "scenes/resp.toml", &[expected]);
     }
     assert!(parse("response = { gamma = 2.2, offset = 1.0 }").is_err());
 }

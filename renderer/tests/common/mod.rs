@@ -1,6 +1,6 @@
 //! Fixtures shared by the renderer's integration tests: the text of the small sphere scene
 //! they write and break ([`SceneText`]), the checks that a bad scene's error message names its
-//! file and key, and the writing of scene and mesh files into a test's temporary folder.
+//! file and key, and the set-ups that write files into a temporary folder and render into it.
 //!
 //! Each test file includes this module with `mod common;` and uses a part of it, hence the
 //! `dead_code` allowance: what one test crate leaves unused another uses.
@@ -8,8 +8,13 @@
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::process::Command;
 
-use renderer::scene::SceneSpec;
+use glam::DVec3;
+use renderer::brdf::BrdfSpec;
+use renderer::closed_form::{SphereImage, sphere_image};
+use renderer::render::{RenderOptions, render_world};
+use renderer::scene::{CameraSpec, LensSpec, LookAt, SceneSpec};
 use renderer::world::World;
 
 /// The text of a scene file of the small test scene: a Lambertian (albedo 0.2) unit sphere at
@@ -164,6 +169,48 @@ pub fn write_file(dir: &Path, name: &str, contents: impl AsRef<[u8]>) -> PathBuf
     let path = dir.join(name);
     std::fs::write(&path, contents).unwrap();
     path
+}
+
+/// Renders `world` into the folder `out_dir` (EXR, image and sidecar), as the library does with
+/// default options.
+pub fn render_into(world: &World, out_dir: &Path) {
+    let options = RenderOptions {
+        out_dir: out_dir.to_path_buf(),
+        ..RenderOptions::default()
+    };
+    render_world(world, &options, &|_| {}).unwrap();
+}
+
+/// The `render-scene` command line program, to be given its arguments.
+pub fn render_scene_command() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_render-scene"))
+}
+
+/// The camera of the closed-form comparisons: 176×128 px, 10°, 20 km off, aimed off the
+/// sphere's centre and rolled, so that the sphere is off-centre on a non-square image.
+pub fn off_centre_camera(distortion: Option<LensSpec>) -> CameraSpec {
+    CameraSpec {
+        resolution: [176, 128],
+        fov_deg: 10.0,
+        position: DVec3::new(0.5, -20.0, 0.3),
+        look_at: LookAt::Point(DVec3::new(-0.6, 0.0, 0.45)),
+        up: DVec3::new(0.1, 0.0, 1.0),
+        distortion,
+    }
+}
+
+/// The closed-form image of the unit sphere at the origin that `world` renders with `brdf`,
+/// each pixel's footprint sampled `samples`² times.
+pub fn exact_sphere_image(world: &World, brdf: &BrdfSpec, samples: usize) -> SphereImage {
+    sphere_image(
+        &world.camera,
+        DVec3::ZERO,
+        1.0,
+        world.sun.direction,
+        world.sun.irradiance,
+        brdf,
+        samples,
+    )
 }
 
 /// A closed tetrahedron with outward (counter-clockwise) faces, as OBJ text.
