@@ -9,9 +9,11 @@ use std::path::Path;
 
 use glam::DVec3;
 use renderer::brdf::BrdfSpec;
-use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{BlurSpec, CameraSpec, NoiseSpec, SceneSpec, SensorSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
+
+mod common;
+use common::render_into;
 
 /// How the determinism scenes sample: every pixel alike, or adaptively to a per-pixel or a
 /// centroid target.
@@ -82,12 +84,7 @@ fn render_with_threads(
         .num_threads(threads)
         .build()
         .unwrap();
-    let options = RenderOptions {
-        out_dir: out.to_path_buf(),
-        ..RenderOptions::default()
-    };
-    pool.install(|| render_world(&world, &options, &|_| {}))
-        .unwrap();
+    pool.install(|| render_into(&world, out));
     (
         fs::read(out.join("det.exr")).unwrap(),
         fs::read(out.join("det.png")).unwrap(),
@@ -101,39 +98,40 @@ fn check_thread_independence(sampling: Sampling) {
     for run in 0..4 {
         let (exr2, png2) =
             render_with_threads(2, 5, sampling, &dir.path().join(format!("t2-{run}")));
-        assert!(
-            exr1 == exr2,
-            "EXR differs between 1 and 2 threads (run {run}, {sampling:?})"
-        );
-        assert!(
-            png1 == png2,
-            "PNG differs between 1 and 2 threads (run {run}, {sampling:?})"
-        );
+        for (file, one, two) in [("EXR", &exr1, &exr2), ("PNG", &png1, &png2)] {
+            assert!(
+                one == two,
+                "{file} differs between 1 and 2 threads (run {run}, {sampling:?})"
+            );
+        }
     }
     let (exr3, _) = render_with_threads(2, 6, sampling, &dir.path().join("t3"));
     assert!(exr1 != exr3, "a different seed must give a different image");
 }
 
-#[test]
-fn one_and_two_threads_give_identical_files() {
-    check_thread_independence(Sampling::Plain);
+/// One test `$name` for each `$name: $sampling;`, checking the thread independence of that
+/// sampling.
+macro_rules! thread_independence_tests {
+    ($($(#[$doc:meta])* $name:ident: $sampling:expr;)*) => {
+        $(
+            $(#[$doc])*
+            #[test]
+            fn $name() {
+                check_thread_independence($sampling);
+            }
+        )*
+    };
 }
 
-/// Adaptive sampling decides between passes from per-pixel data only: still thread-independent.
-#[test]
-fn adaptive_sampling_gives_identical_files_on_any_thread_count() {
-    check_thread_independence(Sampling::Relative(0.02));
-}
-
-/// The share of samples whose paths go on is fixed per pixel, and the filter reads whole rows
-/// of finished estimates: still thread-independent.
-#[test]
-fn split_and_filtered_interreflection_gives_identical_files_on_any_thread_count() {
-    check_thread_independence(Sampling::SplitFiltered);
-}
-
-/// So does the centroid target, whose per-pixel counts come from sums over the whole image.
-#[test]
-fn centroid_targeted_sampling_gives_identical_files_on_any_thread_count() {
-    check_thread_independence(Sampling::Centroid(0.01));
+thread_independence_tests! {
+    one_and_two_threads_give_identical_files: Sampling::Plain;
+    /// Adaptive sampling decides between passes from per-pixel data only: still
+    /// thread-independent.
+    adaptive_sampling_gives_identical_files_on_any_thread_count: Sampling::Relative(0.02);
+    /// The share of samples whose paths go on is fixed per pixel, and the filter reads whole
+    /// rows of finished estimates: still thread-independent.
+    split_and_filtered_interreflection_gives_identical_files_on_any_thread_count:
+        Sampling::SplitFiltered;
+    /// So does the centroid target, whose per-pixel counts come from sums over the whole image.
+    centroid_targeted_sampling_gives_identical_files_on_any_thread_count: Sampling::Centroid(0.01);
 }

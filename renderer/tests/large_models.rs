@@ -6,10 +6,12 @@ use std::path::Path;
 
 use glam::DVec3;
 use renderer::format::mesh_file::{MeshFormat, PEAK_BYTES_PER_FACE, estimate_footprint};
-use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{CameraSpec, SceneSpec};
 use renderer::sidecar::Sidecar;
 use renderer::world::World;
+
+mod common;
+use common::render_into;
 
 #[test]
 fn a_ply_header_claiming_two_billion_faces_is_refused_before_allocating() {
@@ -78,11 +80,7 @@ fn the_sidecar_records_the_stages_seconds_and_the_horizon_entries_probed() {
         .with_sampling(4, 3);
     let world = World::new(spec).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let options = RenderOptions {
-        out_dir: dir.path().to_path_buf(),
-        ..RenderOptions::default()
-    };
-    render_world(&world, &options, &|_| {}).unwrap();
+    render_into(&world, dir.path());
     let sidecar = Sidecar::read(&dir.path().join("timed.json")).unwrap();
     let t = sidecar.timings.expect("a render records its stages");
     for (name, s) in [
@@ -108,7 +106,7 @@ fn the_sidecar_records_the_stages_seconds_and_the_horizon_entries_probed() {
     assert_eq!(map.probed(), probed);
 
     // A second render of the same world probes nothing new; a direct-only one has no map.
-    render_world(&world, &options, &|_| {}).unwrap();
+    render_into(&world, dir.path());
     let again = Sidecar::read(&dir.path().join("timed.json")).unwrap();
     assert_eq!(again.timings.unwrap().horizon_entries_probed, Some(0));
     let direct = World::new(

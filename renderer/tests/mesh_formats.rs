@@ -19,9 +19,11 @@ use renderer::format::icq::IcqGrid;
 use renderer::format::plate_table;
 use renderer::format::ply::{self, PlyEncoding};
 use renderer::geometry::{Body, TriMesh};
-use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{CameraSpec, SceneSpec};
 use renderer::world::World;
+
+mod common;
+use common::render_into;
 
 fn sorted_vertices(m: &TriMesh) -> Vec<DVec3> {
     let mut v = m.vertices.clone();
@@ -127,15 +129,7 @@ fn render_body(path: &Path, radius: f64, out: &Path, name: &str) -> (Vec<f32>, f
         });
     let world = World::new(spec.with_sampling(2, 1)).unwrap_or_else(|e| panic!("{name}: {e}"));
     let volume = world.body.volume;
-    render_world(
-        &world,
-        &RenderOptions {
-            out_dir: out.to_path_buf(),
-            ..RenderOptions::default()
-        },
-        &|_| {},
-    )
-    .unwrap();
+    render_into(&world, out);
     let image = renderer::format::image::read_image(&out.join(format!("{name}.exr"))).unwrap();
     assert!(image.min_max().1 > 0.0, "{name}: blank render");
     (image.data, volume)
