@@ -73,6 +73,20 @@ fn difference(a: &[f64], b: &[f64]) -> (f64, f64) {
         .fold((0.0, 0.0), |(s, s2), d| (s + d, s2 + d * d))
 }
 
+/// Asserts that the interreflections `a` and `b` have the same flux within four σ of the noise
+/// of their [`difference`] (`what`, in the line printed), and that the check is sharp: a bias of
+/// a tenth of the interreflection's flux `total` would show as over four σ.
+fn assert_same_flux(what: &str, total: f64, a: &[f64], b: &[f64]) {
+    let (d, var) = difference(a, b);
+    let sigma = var.sqrt();
+    eprintln!("indirect flux {total:.4}; {what} {d:.4} ± {sigma:.4}");
+    assert!(
+        0.1 * total > 4.0 * sigma,
+        "too little interreflection to test"
+    );
+    assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+}
+
 #[test]
 fn horizon_sampling_keeps_the_interreflection_and_lowers_its_noise() {
     let brdf = [
@@ -85,15 +99,7 @@ fn horizon_sampling_keeps_the_interreflection_and_lowers_its_noise() {
     ];
     let total: f64 = brdf[0].iter().sum();
     for (h, b) in horizon.iter().zip(&brdf) {
-        let (d, var) = difference(h, b);
-        let sigma = var.sqrt();
-        eprintln!("indirect flux {total:.4}; horizon − brdf {d:.4} ± {sigma:.4}");
-        // A bias of a tenth of the interreflection would show as over four σ.
-        assert!(
-            0.1 * total > 4.0 * sigma,
-            "too little interreflection to test"
-        );
-        assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+        assert_same_flux("horizon − brdf", total, h, b);
     }
     // Seed-to-seed spread of each strategy's interreflection: twice its variance.
     let (_, brdf_spread) = difference(&brdf[0], &brdf[1]);
@@ -200,15 +206,7 @@ fn a_share_of_the_paths_keeps_the_interreflection_and_filtering_lowers_its_noise
     let total: f64 = mean.iter().sum();
     // Half of the paths: the same flux within the renders' noise.
     for seed in [6, 7] {
-        let share = split_indirect(seed, 0.5, 0);
-        let (d, var) = difference(&share, &mean);
-        let sigma = var.sqrt();
-        eprintln!("indirect flux {total:.4}; a half − all {d:.4} ± {sigma:.4}");
-        assert!(
-            0.1 * total > 4.0 * sigma,
-            "too little interreflection to test"
-        );
-        assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+        assert_same_flux("a half − all", total, &split_indirect(seed, 0.5, 0), &mean);
     }
     // Filtered over 2 px: two seeds differ far less than unfiltered (the noise it removes),
     // and its flux is within a per cent of the unfiltered one (the bias it brings: on this
