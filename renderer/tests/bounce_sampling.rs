@@ -11,6 +11,9 @@ use renderer::integrator::{Layers, RadianceImage, render};
 use renderer::scene::{BounceSampling, CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
+mod common;
+use common::{ITOKAWA_CAMERA, itokawa_view};
+
 fn render_with(bounce_sampling: BounceSampling, max_bounces: u32, seed: u64) -> RadianceImage {
     render_split(bounce_sampling, max_bounces, seed, 1.0, 0, 48)
 }
@@ -25,15 +28,8 @@ fn render_split(
     filter_px: u32,
     size: u32,
 ) -> RadianceImage {
-    let mut spec = SceneSpec::default()
-        .with_name("bounce-sampling")
-        .with_seed(seed)
-        .with_camera(CameraSpec {
-            resolution: [size, size],
-            ..CameraSpec::at(DVec3::new(0.2, -3.4, 0.6))
-        })
+    let mut spec = itokawa_view("bounce-sampling", seed, [size, size])
         .with_sun(SunSpec::phase_azimuth(30.0, 20.0))
-        .with_shape(ShapeSpec::Analog("itokawa".into()))
         .with_brdf(BrdfSpec::principled_dielectric(0.8, 0.5))
         .with_sampling(512, max_bounces);
     spec.render.bounce_sampling = bounce_sampling;
@@ -130,7 +126,7 @@ fn horizon_world(analog: &str, camera: DVec3, phase_deg: f64) -> World {
 fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image() {
     // The map of one view serves another view of the same body at another phase ...
     // (entries probed by the first render are taken as they are, the rest probed on use).
-    let first = horizon_world("itokawa", DVec3::new(0.2, -3.4, 0.6), 30.0);
+    let first = horizon_world("itokawa", ITOKAWA_CAMERA, 30.0);
     render(&first, 16, Layers::default(), &|_| {});
     let map = first
         .shared_horizon()
@@ -177,7 +173,7 @@ fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image()
     let spec = SceneSpec::default()
         .with_name("direct")
         .with_shape(ShapeSpec::Analog("itokawa".into()))
-        .with_camera(CameraSpec::at(DVec3::new(0.2, -3.4, 0.6)))
+        .with_camera(CameraSpec::at(ITOKAWA_CAMERA))
         .with_sampling(16, 1);
     let direct = World::new(spec).unwrap();
     assert!(!direct.reuse_horizon(map));

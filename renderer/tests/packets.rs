@@ -3,25 +3,20 @@
 //! level this CPU supports gives byte-identical radiance (and the same ray counts). One test in
 //! this file, as it switches the process-wide trace mode.
 
-use glam::DVec3;
 use renderer::brdf::BrdfSpec;
 use renderer::geometry::SimdLevel;
 use renderer::geometry::packet::{TraceMode, set_trace_mode, trace_mode};
 use renderer::integrator::{Layers, render};
-use renderer::scene::{CameraSpec, SceneSpec, ShapeSpec, SunSpec};
+use renderer::scene::SunSpec;
 use renderer::world::World;
+
+mod common;
+use common::itokawa_view;
 
 #[test]
 fn packet_renders_are_byte_identical_to_single_ray_renders() {
-    let spec = SceneSpec::default()
-        .with_name("packets")
-        .with_seed(21)
-        .with_camera(CameraSpec {
-            resolution: [96, 64],
-            ..CameraSpec::at(DVec3::new(0.2, -3.4, 0.6))
-        })
+    let spec = itokawa_view("packets", 21, [96, 64])
         .with_sun(SunSpec::phase_azimuth(60.0, 30.0))
-        .with_shape(ShapeSpec::Analog("itokawa".into()))
         .with_brdf(BrdfSpec::Lambert { albedo: 0.2 })
         .with_sampling(8, 3);
     let world = World::new(spec).unwrap();

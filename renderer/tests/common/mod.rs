@@ -14,7 +14,7 @@ use glam::DVec3;
 use renderer::brdf::BrdfSpec;
 use renderer::closed_form::{SphereImage, sphere_image};
 use renderer::render::{RenderOptions, render_world};
-use renderer::scene::{CameraSpec, LensSpec, LookAt, SceneSpec};
+use renderer::scene::{CameraSpec, LensSpec, LookAt, SceneSpec, ShapeSpec};
 use renderer::world::World;
 
 /// The text of a scene file of the small test scene: a Lambertian (albedo 0.2) unit sphere at
@@ -216,3 +216,19 @@ pub fn exact_sphere_image(world: &World, brdf: &BrdfSpec, samples: usize) -> Sph
 /// A closed tetrahedron with outward (counter-clockwise) faces, as OBJ text.
 pub const TETRAHEDRON_OBJ: &str =
     "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+
+/// Where the cameras of the Itokawa views stand: 3.5 km off, a little to the side and above.
+pub const ITOKAWA_CAMERA: DVec3 = DVec3::new(0.2, -3.4, 0.6);
+
+/// The scene `name` of `seed`: the analog Itokawa seen from [`ITOKAWA_CAMERA`] at
+/// `resolution`, with the default Sun, BRDF and sampling.
+pub fn itokawa_view(name: &str, seed: u64, resolution: [u32; 2]) -> SceneSpec {
+    SceneSpec::default()
+        .with_name(name)
+        .with_seed(seed)
+        .with_camera(CameraSpec {
+            resolution,
+            ..CameraSpec::at(ITOKAWA_CAMERA)
+        })
+        .with_shape(ShapeSpec::Analog("itokawa".into()))
+}
