@@ -11,6 +11,9 @@ use renderer::integrator::{Layers, RadianceImage, render};
 use renderer::scene::{BounceSampling, CameraSpec, SceneSpec, ShapeSpec, SunSpec};
 use renderer::world::World;
 
+mod common;
+use common::{ITOKAWA_CAMERA, itokawa_view};
+
 fn render_with(bounce_sampling: BounceSampling, max_bounces: u32, seed: u64) -> RadianceImage {
     render_split(bounce_sampling, max_bounces, seed, 1.0, 0, 48)
 }
@@ -25,15 +28,8 @@ fn render_split(
     filter_px: u32,
     size: u32,
 ) -> RadianceImage {
-    let mut spec = SceneSpec::default()
-        .with_name("bounce-sampling")
-        .with_seed(seed)
-        .with_camera(CameraSpec {
-            resolution: [size, size],
-            ..CameraSpec::at(DVec3::new(0.2, -3.4, 0.6))
-        })
+    let mut spec = itokawa_view("bounce-sampling", seed, [size, size])
         .with_sun(SunSpec::phase_azimuth(30.0, 20.0))
-        .with_shape(ShapeSpec::Analog("itokawa".into()))
         .with_brdf(BrdfSpec::principled_dielectric(0.8, 0.5))
         .with_sampling(512, max_bounces);
     spec.render.bounce_sampling = bounce_sampling;
@@ -73,6 +69,20 @@ fn difference(a: &[f64], b: &[f64]) -> (f64, f64) {
         .fold((0.0, 0.0), |(s, s2), d| (s + d, s2 + d * d))
 }
 
+/// Asserts that the interreflections `a` and `b` have the same flux within four σ of the noise
+/// of their [`difference`] (`what`, in the line printed), and that the check is sharp: a bias of
+/// a tenth of the interreflection's flux `total` would show as over four σ.
+fn assert_same_flux(what: &str, total: f64, a: &[f64], b: &[f64]) {
+    let (d, var) = difference(a, b);
+    let sigma = var.sqrt();
+    eprintln!("indirect flux {total:.4}; {what} {d:.4} ± {sigma:.4}");
+    assert!(
+        0.1 * total > 4.0 * sigma,
+        "too little interreflection to test"
+    );
+    assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+}
+
 #[test]
 fn horizon_sampling_keeps_the_interreflection_and_lowers_its_noise() {
     let brdf = [
@@ -85,15 +95,7 @@ fn horizon_sampling_keeps_the_interreflection_and_lowers_its_noise() {
     ];
     let total: f64 = brdf[0].iter().sum();
     for (h, b) in horizon.iter().zip(&brdf) {
-        let (d, var) = difference(h, b);
-        let sigma = var.sqrt();
-        eprintln!("indirect flux {total:.4}; horizon − brdf {d:.4} ± {sigma:.4}");
-        // A bias of a tenth of the interreflection would show as over four σ.
-        assert!(
-            0.1 * total > 4.0 * sigma,
-            "too little interreflection to test"
-        );
-        assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+        assert_same_flux("horizon − brdf", total, h, b);
     }
     // Seed-to-seed spread of each strategy's interreflection: twice its variance.
     let (_, brdf_spread) = difference(&brdf[0], &brdf[1]);
@@ -124,7 +126,7 @@ fn horizon_world(analog: &str, camera: DVec3, phase_deg: f64) -> World {
 fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image() {
     // The map of one view serves another view of the same body at another phase ...
     // (entries probed by the first render are taken as they are, the rest probed on use).
-    let first = horizon_world("itokawa", DVec3::new(0.2, -3.4, 0.6), 30.0);
+    let first = horizon_world("itokawa", ITOKAWA_CAMERA, 30.0);
     render(&first, 16, Layers::default(), &|_| {});
     let map = first
         .shared_horizon()
@@ -171,7 +173,7 @@ fn a_horizon_map_is_reused_only_for_the_same_geometry_and_gives_the_same_image()
     let spec = SceneSpec::default()
         .with_name("direct")
         .with_shape(ShapeSpec::Analog("itokawa".into()))
-        .with_camera(CameraSpec::at(DVec3::new(0.2, -3.4, 0.6)))
+        .with_camera(CameraSpec::at(ITOKAWA_CAMERA))
         .with_sampling(16, 1);
     let direct = World::new(spec).unwrap();
     assert!(!direct.reuse_horizon(map));
@@ -200,15 +202,7 @@ fn a_share_of_the_paths_keeps_the_interreflection_and_filtering_lowers_its_noise
     let total: f64 = mean.iter().sum();
     // Half of the paths: the same flux within the renders' noise.
     for seed in [6, 7] {
-        let share = split_indirect(seed, 0.5, 0);
-        let (d, var) = difference(&share, &mean);
-        let sigma = var.sqrt();
-        eprintln!("indirect flux {total:.4}; a half − all {d:.4} ± {sigma:.4}");
-        assert!(
-            0.1 * total > 4.0 * sigma,
-            "too little interreflection to test"
-        );
-        assert!(d.abs() < 4.0 * sigma, "{:.1} σ apart", d.abs() / sigma);
+        assert_same_flux("a half − all", total, &split_indirect(seed, 0.5, 0), &mean);
     }
     // Filtered over 2 px: two seeds differ far less than unfiltered (the noise it removes),
     // and its flux is within a per cent of the unfiltered one (the bias it brings: on this
