@@ -9,7 +9,7 @@
 //! parsed scene's file is. `path` and `base_dir` themselves are not written; reading the file
 //! sets them.
 
-use std::fmt::Write as _;
+use std::fmt::{Display, Write as _};
 use std::path::Path;
 
 use glam::DVec3;
@@ -53,6 +53,23 @@ fn seed(seed: u64) -> String {
     }
 }
 
+/// Starts the table `[name]`, after a blank line.
+fn table(t: &mut String, name: &str) {
+    let _ = writeln!(t, "\n[{name}]");
+}
+
+/// The line `key = value`, `value` already written as TOML.
+fn entry(t: &mut String, key: &str, value: impl Display) {
+    let _ = writeln!(t, "{key} = {value}");
+}
+
+/// The line `key = value` when there is a value; nothing when there is none.
+fn optional(t: &mut String, key: &str, value: Option<impl Display>) {
+    if let Some(value) = value {
+        entry(t, key, value);
+    }
+}
+
 impl SceneSpec {
     /// The scene as TOML text that [`SceneSpec::parse`] reads back to this spec (with `path`
     /// the file's path and `base_dir` its directory, which should be this spec's `base_dir`
@@ -73,9 +90,9 @@ impl SceneSpec {
             output,
         } = self;
         let mut t = String::new();
-        let _ = writeln!(t, "name = {}", string(name));
-        let _ = writeln!(t, "seed = {}", seed(*scene_seed));
-        let _ = writeln!(t, "units = {}", string(units));
+        entry(&mut t, "name", string(name));
+        entry(&mut t, "seed", seed(*scene_seed));
+        entry(&mut t, "units", string(units));
         write_camera(&mut t, camera);
         write_sun(&mut t, sun);
         write_body(&mut t, body)?;
@@ -95,19 +112,15 @@ fn write_camera(t: &mut String, camera: &CameraSpec) {
         up,
         distortion,
     } = camera;
-    let _ = writeln!(t, "\n[camera]");
-    let _ = writeln!(t, "resolution = [{width}, {height}]");
-    let _ = writeln!(t, "fov_deg = {}", float(*fov_deg));
-    let _ = writeln!(t, "position = {}", vector(*position));
+    table(t, "camera");
+    entry(t, "resolution", format!("[{width}, {height}]"));
+    entry(t, "fov_deg", float(*fov_deg));
+    entry(t, "position", vector(*position));
     match look_at {
-        LookAt::Point(p) => {
-            let _ = writeln!(t, "look_at = {}", vector(*p));
-        }
-        LookAt::CenterOfMass => {
-            let _ = writeln!(t, "look_at_com = true");
-        }
+        LookAt::Point(p) => entry(t, "look_at", vector(*p)),
+        LookAt::CenterOfMass => entry(t, "look_at_com", true),
     }
-    let _ = writeln!(t, "up = {}", vector(*up));
+    entry(t, "up", vector(*up));
     if let Some(lens) = distortion {
         let mut keys = vec![format!("model = \"{}\"", lens.model.name())];
         for (name, value) in lens.model.coefficients() {
@@ -125,7 +138,7 @@ fn write_camera(t: &mut String, camera: &CameraSpec) {
         if let Some([u, v]) = lens.principal_point {
             keys.push(format!("principal_point = [{}, {}]", float(u), float(v)));
         }
-        let _ = writeln!(t, "distortion = {{ {} }}", keys.join(", "));
+        entry(t, "distortion", format!("{{ {} }}", keys.join(", ")));
     }
 }
 
@@ -135,21 +148,19 @@ fn write_sun(t: &mut String, sun: &SunSpec) {
         irradiance,
         angular_radius_deg,
     } = sun;
-    let _ = writeln!(t, "\n[sun]");
+    table(t, "sun");
     match direction {
-        SunDirection::World(d) => {
-            let _ = writeln!(t, "direction = {}", vector(*d));
-        }
+        SunDirection::World(d) => entry(t, "direction", vector(*d)),
         SunDirection::PhaseAzimuth {
             phase_deg,
             azimuth_deg,
         } => {
-            let _ = writeln!(t, "phase_deg = {}", float(*phase_deg));
-            let _ = writeln!(t, "azimuth_deg = {}", float(*azimuth_deg));
+            entry(t, "phase_deg", float(*phase_deg));
+            entry(t, "azimuth_deg", float(*azimuth_deg));
         }
     }
-    let _ = writeln!(t, "irradiance = {}", float(*irradiance));
-    let _ = writeln!(t, "angular_radius_deg = {}", float(*angular_radius_deg));
+    entry(t, "irradiance", float(*irradiance));
+    entry(t, "angular_radius_deg", float(*angular_radius_deg));
 }
 
 fn write_body(t: &mut String, body: &BodySpec) -> Result<(), Invalid> {
@@ -158,33 +169,30 @@ fn write_body(t: &mut String, body: &BodySpec) -> Result<(), Invalid> {
         brdf,
         smooth_normals,
     } = body;
-    let _ = writeln!(t, "\n[body]");
-    match shape {
-        ShapeSpec::Mesh(path) => {
-            let _ = writeln!(t, "mesh = {}", string(utf8("body.mesh", path)?));
-        }
-        ShapeSpec::Sphere { radius, center } => {
-            let _ = writeln!(
-                t,
-                "sphere = {{ radius = {}, center = {} }}",
+    table(t, "body");
+    let (key, value) = match shape {
+        ShapeSpec::Mesh(path) => ("mesh", string(utf8("body.mesh", path)?)),
+        ShapeSpec::Sphere { radius, center } => (
+            "sphere",
+            format!(
+                "{{ radius = {}, center = {} }}",
                 float(*radius),
                 vector(*center)
-            );
-        }
-        ShapeSpec::Analog(key) => {
-            let _ = writeln!(t, "analog = {}", string(key));
-        }
-        ShapeSpec::Ellipsoid { radii, center } => {
-            let _ = writeln!(
-                t,
-                "ellipsoid = {{ radii = {}, center = {} }}",
+            ),
+        ),
+        ShapeSpec::Analog(key) => ("analog", string(key)),
+        ShapeSpec::Ellipsoid { radii, center } => (
+            "ellipsoid",
+            format!(
+                "{{ radii = {}, center = {} }}",
                 vector(*radii),
                 vector(*center)
-            );
-        }
-    }
-    let _ = writeln!(t, "brdf = {{ {} }}", brdf_keys(brdf));
-    let _ = writeln!(t, "smooth_normals = {smooth_normals}");
+            ),
+        ),
+    };
+    entry(t, key, value);
+    entry(t, "brdf", format!("{{ {} }}", brdf_keys(brdf)));
+    entry(t, "smooth_normals", smooth_normals);
     Ok(())
 }
 
@@ -257,19 +265,15 @@ fn write_render(t: &mut String, render: &RenderSpec) {
         indirect_fraction,
         indirect_filter_px,
     } = render;
-    let _ = writeln!(t, "\n[render]");
-    let _ = writeln!(t, "spp = {spp}");
-    let _ = writeln!(t, "max_bounces = {max_bounces}");
-    if let Some(target) = target {
-        let _ = writeln!(t, "target = {}", float(*target));
-    }
-    if let Some(px) = centroid_target_px {
-        let _ = writeln!(t, "centroid_target_px = {}", float(*px));
-    }
+    table(t, "render");
+    entry(t, "spp", spp);
+    entry(t, "max_bounces", max_bounces);
+    optional(t, "target", target.map(float));
+    optional(t, "centroid_target_px", centroid_target_px.map(float));
     let sampling: BounceSampling = *bounce_sampling;
-    let _ = writeln!(t, "bounce_sampling = {}", string(sampling.name()));
-    let _ = writeln!(t, "indirect_fraction = {}", float(*indirect_fraction));
-    let _ = writeln!(t, "indirect_filter_px = {indirect_filter_px}");
+    entry(t, "bounce_sampling", string(sampling.name()));
+    entry(t, "indirect_fraction", float(*indirect_fraction));
+    entry(t, "indirect_filter_px", indirect_filter_px);
 }
 
 fn write_sensor(t: &mut String, sensor: &SensorSpec) {
@@ -283,32 +287,26 @@ fn write_sensor(t: &mut String, sensor: &SensorSpec) {
         format,
         response,
     } = sensor;
-    let _ = writeln!(t, "\n[sensor]");
-    let _ = writeln!(t, "bits = {bits}");
+    table(t, "sensor");
+    entry(t, "bits", bits);
     let exposure = match exposure {
         Exposure::Auto => string("auto"),
         Exposure::SunFacing => string("sun_facing"),
         Exposure::ElectronsPerRadiance(e) => float(*e),
     };
-    let _ = writeln!(t, "exposure = {exposure}");
-    let _ = writeln!(t, "auto_level = {}", float(*auto_level));
-    let _ = writeln!(t, "full_well_e = {}", float(*full_well_e));
+    entry(t, "exposure", exposure);
+    entry(t, "auto_level", float(*auto_level));
+    entry(t, "full_well_e", float(*full_well_e));
     match response {
         Response::Linear => {}
-        Response::Srgb => {
-            let _ = writeln!(t, "response = \"srgb\"");
-        }
-        Response::Gamma(g) => {
-            let _ = writeln!(t, "response = {{ gamma = {} }}", float(*g));
-        }
+        Response::Srgb => entry(t, "response", "\"srgb\""),
+        Response::Gamma(g) => entry(t, "response", format!("{{ gamma = {} }}", float(*g))),
     }
     match format {
-        ImageFormat::Png => {
-            let _ = writeln!(t, "format = \"png\"");
-        }
+        ImageFormat::Png => entry(t, "format", "\"png\""),
         ImageFormat::Jpeg { quality } => {
-            let _ = writeln!(t, "format = \"jpeg\"");
-            let _ = writeln!(t, "jpeg_quality = {quality}");
+            entry(t, "format", "\"jpeg\"");
+            entry(t, "jpeg_quality", quality);
         }
     }
     let NoiseSpec {
@@ -316,25 +314,21 @@ fn write_sensor(t: &mut String, sensor: &SensorSpec) {
         read_sigma_e,
         dark_current_e,
     } = noise;
-    let _ = writeln!(t, "\n[sensor.noise]");
-    let _ = writeln!(t, "shot = {shot}");
-    let _ = writeln!(t, "read_sigma_e = {}", float(*read_sigma_e));
-    let _ = writeln!(t, "dark_current_e = {}", float(*dark_current_e));
+    table(t, "sensor.noise");
+    entry(t, "shot", shot);
+    entry(t, "read_sigma_e", float(*read_sigma_e));
+    entry(t, "dark_current_e", float(*dark_current_e));
     if let Some(blur) = blur {
-        let _ = writeln!(t, "\n[sensor.blur]");
+        table(t, "sensor.blur");
         match blur {
-            BlurSpec::Gaussian { sigma_px } => {
-                let _ = writeln!(t, "gaussian_sigma_px = {}", float(*sigma_px));
-            }
-            BlurSpec::Defocus { radius_px } => {
-                let _ = writeln!(t, "defocus_radius_px = {}", float(*radius_px));
-            }
+            BlurSpec::Gaussian { sigma_px } => entry(t, "gaussian_sigma_px", float(*sigma_px)),
+            BlurSpec::Defocus { radius_px } => entry(t, "defocus_radius_px", float(*radius_px)),
             BlurSpec::Motion {
                 length_px,
                 angle_deg,
             } => {
-                let _ = writeln!(t, "motion_length_px = {}", float(*length_px));
-                let _ = writeln!(t, "motion_angle_deg = {}", float(*angle_deg));
+                entry(t, "motion_length_px", float(*length_px));
+                entry(t, "motion_angle_deg", float(*angle_deg));
             }
         }
     }
@@ -346,10 +340,10 @@ fn write_output(t: &mut String, output: &OutputSpec) {
         normals,
         mask,
     } = output;
-    let _ = writeln!(t, "\n[output]");
-    let _ = writeln!(t, "depth = {depth}");
-    let _ = writeln!(t, "normals = {normals}");
-    let _ = writeln!(t, "mask = {mask}");
+    table(t, "output");
+    entry(t, "depth", depth);
+    entry(t, "normals", normals);
+    entry(t, "mask", mask);
 }
 
 #[cfg(test)]
