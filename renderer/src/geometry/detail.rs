@@ -18,36 +18,28 @@ use super::subdivide::refine;
 use crate::error::{RenderError, Result};
 use crate::geometry::TriMesh;
 
-/// The detail settings (a shape spec's `[detail]`; analogs use their own presets).
+/// The detail settings (a shape spec's `[detail]`; analogs use their own presets). A key left
+/// out of a table takes its value from the table's `Default`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct DetailSpec {
     /// Add detail to the base models.
-    #[serde(default)]
     pub enabled: bool,
     /// Refine (midpoint subdivision) to about this many faces first.
-    #[serde(default = "default_refine")]
     pub refine_faces: usize,
     /// Craters.
-    #[serde(default)]
     pub craters: CraterSpec,
     /// Boulders.
-    #[serde(default)]
     pub boulders: BoulderSpec,
     /// Fractal roughness.
-    #[serde(default)]
     pub roughness: RoughnessSpec,
-}
-
-fn default_refine() -> usize {
-    40_000
 }
 
 impl Default for DetailSpec {
     fn default() -> Self {
         DetailSpec {
             enabled: false,
-            refine_faces: default_refine(),
+            refine_faces: 40_000,
             craters: CraterSpec::default(),
             boulders: BoulderSpec::default(),
             roughness: RoughnessSpec::default(),
@@ -60,102 +52,59 @@ impl Default for DetailSpec {
 /// `h = −depth + (depth + rim)·x²` inside, a rim falling smoothly (cubic Hermite) to zero at
 /// `x = 2` outside; `depth = depth_ratio·2R`, `rim = rim_ratio·2R`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct CraterSpec {
     /// Number of craters.
-    #[serde(default = "c_count")]
     pub count: u32,
     /// Smallest radius (fraction of the body's size).
-    #[serde(default = "c_min")]
     pub min_radius: f64,
     /// Largest radius.
-    #[serde(default = "c_max")]
     pub max_radius: f64,
     /// Cumulative power-law slope.
-    #[serde(default = "c_slope")]
     pub slope: f64,
     /// Depth (below the surrounding surface) over diameter.
-    #[serde(default = "c_depth")]
     pub depth_ratio: f64,
     /// Rim height over diameter.
-    #[serde(default = "c_rim")]
     pub rim_ratio: f64,
-}
-
-fn c_count() -> u32 {
-    40
-}
-fn c_min() -> f64 {
-    0.04
-}
-fn c_max() -> f64 {
-    0.3
-}
-fn c_slope() -> f64 {
-    2.0
-}
-fn c_depth() -> f64 {
-    0.1
-}
-fn c_rim() -> f64 {
-    0.02
 }
 
 impl Default for CraterSpec {
     fn default() -> Self {
         CraterSpec {
-            count: c_count(),
-            min_radius: c_min(),
-            max_radius: c_max(),
-            slope: c_slope(),
-            depth_ratio: c_depth(),
-            rim_ratio: c_rim(),
+            count: 40,
+            min_radius: 0.04,
+            max_radius: 0.3,
+            slope: 2.0,
+            depth_ratio: 0.1,
+            rim_ratio: 0.02,
         }
     }
 }
 
 /// Boulders: `count` half-buried domes `h = height_ratio·R·√(1 − x²)`, radii from a power law.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct BoulderSpec {
     /// Number of boulders.
-    #[serde(default)]
     pub count: u32,
     /// Smallest radius (fraction of the body's size).
-    #[serde(default = "b_min")]
     pub min_radius: f64,
     /// Largest radius.
-    #[serde(default = "b_max")]
     pub max_radius: f64,
     /// Cumulative power-law slope.
-    #[serde(default = "b_slope")]
     pub slope: f64,
     /// Height over radius.
-    #[serde(default = "b_height")]
     pub height_ratio: f64,
-}
-
-fn b_min() -> f64 {
-    0.02
-}
-fn b_max() -> f64 {
-    0.06
-}
-fn b_slope() -> f64 {
-    2.5
-}
-fn b_height() -> f64 {
-    0.5
 }
 
 impl Default for BoulderSpec {
     fn default() -> Self {
         BoulderSpec {
             count: 0,
-            min_radius: b_min(),
-            max_radius: b_max(),
-            slope: b_slope(),
-            height_ratio: b_height(),
+            min_radius: 0.02,
+            max_radius: 0.06,
+            slope: 2.5,
+            height_ratio: 0.5,
         }
     }
 }
@@ -163,42 +112,25 @@ impl Default for BoulderSpec {
 /// Fractal roughness: `amplitude · fbm(p)` with `octaves` octaves from `base_frequency`
 /// (cycles per body size), amplitude ratio `gain` per octave.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct RoughnessSpec {
     /// Amplitude (fraction of the body's size); 0 disables.
-    #[serde(default = "r_amp")]
     pub amplitude: f64,
     /// Lowest frequency.
-    #[serde(default = "r_freq")]
     pub base_frequency: f64,
     /// Octaves.
-    #[serde(default = "r_oct")]
     pub octaves: u32,
     /// Amplitude ratio between octaves.
-    #[serde(default = "r_gain")]
     pub gain: f64,
-}
-
-fn r_amp() -> f64 {
-    0.005
-}
-fn r_freq() -> f64 {
-    3.0
-}
-fn r_oct() -> u32 {
-    5
-}
-fn r_gain() -> f64 {
-    0.5
 }
 
 impl Default for RoughnessSpec {
     fn default() -> Self {
         RoughnessSpec {
-            amplitude: r_amp(),
-            base_frequency: r_freq(),
-            octaves: r_oct(),
-            gain: r_gain(),
+            amplitude: 0.005,
+            base_frequency: 3.0,
+            octaves: 5,
+            gain: 0.5,
         }
     }
 }
@@ -345,6 +277,30 @@ pub fn apply_detail(mesh: &TriMesh, spec: &DetailSpec, seed: u64) -> TriMesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_key_left_out_takes_its_tables_default() {
+        let spec: DetailSpec =
+            toml::from_str("enabled = true\n[craters]\ncount = 3\n[roughness]\ngain = 0.25")
+                .unwrap();
+        let expected = DetailSpec {
+            enabled: true,
+            craters: CraterSpec {
+                count: 3,
+                ..CraterSpec::default()
+            },
+            roughness: RoughnessSpec {
+                gain: 0.25,
+                ..RoughnessSpec::default()
+            },
+            ..DetailSpec::default()
+        };
+        assert_eq!(spec, expected);
+        assert_eq!(
+            toml::from_str::<DetailSpec>("").unwrap(),
+            DetailSpec::default()
+        );
+    }
 
     #[test]
     fn crater_profile_is_a_bowl_with_a_rim_and_continuous() {
