@@ -214,27 +214,24 @@ pub fn apply_detail(mesh: &TriMesh, spec: &DetailSpec, seed: u64) -> TriMesh {
     let centre = m.mass_properties().centroid;
     let size = m.max_distance_from(centre);
     let normals = m.vertex_normals();
+    let (c, b) = (&spec.craters, &spec.boulders);
     let (craters, boulders) = {
         let sample = surface_sampler(&m);
-        let mut g = SplitMix64::new(seed, 0xC4A7);
-        let c = &spec.craters;
-        let craters: Vec<(DVec3, f64)> = (0..c.count)
-            .map(|_| {
-                let r = size * g.power_law(c.min_radius, c.max_radius, c.slope);
-                (sample(&mut g), r)
-            })
-            .collect();
-        let mut g = SplitMix64::new(seed, 0xB017);
-        let b = &spec.boulders;
-        let boulders: Vec<(DVec3, f64)> = (0..b.count)
-            .map(|_| {
-                let r = size * g.power_law(b.min_radius, b.max_radius, b.slope);
-                (sample(&mut g), r)
-            })
-            .collect();
-        (craters, boulders)
+        // `count` (centre, radius) pairs from their own stream of `seed`.
+        let place = |stream: u64, count: u32, min_radius: f64, max_radius: f64, slope: f64| {
+            let mut g = SplitMix64::new(seed, stream);
+            (0..count)
+                .map(|_| {
+                    let r = size * g.power_law(min_radius, max_radius, slope);
+                    (sample(&mut g), r)
+                })
+                .collect::<Vec<(DVec3, f64)>>()
+        };
+        (
+            place(0xC4A7, c.count, c.min_radius, c.max_radius, c.slope),
+            place(0xB017, b.count, b.min_radius, b.max_radius, b.slope),
+        )
     };
-    let (c, b) = (&spec.craters, &spec.boulders);
     let rough = spec.roughness;
     let noise_seed = crate::sampling::splitmix64_finalise(seed ^ 0x5EED);
     let heights: Vec<f64> = m
