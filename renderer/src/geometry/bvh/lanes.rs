@@ -189,6 +189,23 @@ pub(crate) mod x86 {
         table
     };
 
+    /// The two-operand [`Lanes`] methods, each one intrinsic (`name => intrinsic`) applied to
+    /// the register or, with `two halves`, to each half; `inline(always)` like the rest.
+    macro_rules! binary {
+        ($lanes:ident: $($name:ident => $op:path),* $(,)?) => {$(
+            #[inline(always)]
+            fn $name(self, o: Self) -> Self {
+                unsafe { $lanes($op(self.0, o.0)) }
+            }
+        )*};
+        ($lanes:ident, two halves: $($name:ident => $op:path),* $(,)?) => {$(
+            #[inline(always)]
+            fn $name(self, o: Self) -> Self {
+                unsafe { $lanes($op(self.0, o.0), $op(self.1, o.1)) }
+            }
+        )*};
+    }
+
     /// One AVX register.
     #[derive(Clone, Copy)]
     pub(crate) struct Avx(__m256);
@@ -208,61 +225,21 @@ pub(crate) mod x86 {
         fn store(self, a: &mut [f32; LANES]) {
             unsafe { _mm256_storeu_ps(a.as_mut_ptr(), self.0) }
         }
-        #[inline(always)]
-        fn add(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_add_ps(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn sub(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_sub_ps(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn mul(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_mul_ps(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn div(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_div_ps(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn min(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_min_ps(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn max(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_max_ps(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn lt(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_cmp_ps::<_CMP_LT_OQ>(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn le(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_cmp_ps::<_CMP_LE_OQ>(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn gt(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_cmp_ps::<_CMP_GT_OQ>(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn ge(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_cmp_ps::<_CMP_GE_OQ>(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn eq(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn ne(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_cmp_ps::<_CMP_NEQ_UQ>(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn and(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_and_ps(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn or(self, o: Self) -> Self {
-            unsafe { Avx(_mm256_or_ps(self.0, o.0)) }
+        binary! { Avx:
+            add => _mm256_add_ps,
+            sub => _mm256_sub_ps,
+            mul => _mm256_mul_ps,
+            div => _mm256_div_ps,
+            min => _mm256_min_ps,
+            max => _mm256_max_ps,
+            lt => _mm256_cmp_ps::<_CMP_LT_OQ>,
+            le => _mm256_cmp_ps::<_CMP_LE_OQ>,
+            gt => _mm256_cmp_ps::<_CMP_GT_OQ>,
+            ge => _mm256_cmp_ps::<_CMP_GE_OQ>,
+            eq => _mm256_cmp_ps::<_CMP_EQ_OQ>,
+            ne => _mm256_cmp_ps::<_CMP_NEQ_UQ>,
+            and => _mm256_and_ps,
+            or => _mm256_or_ps,
         }
         #[inline(always)]
         fn bits(self) -> u32 {
@@ -301,62 +278,22 @@ pub(crate) mod x86 {
                 _mm_storeu_ps(a.as_mut_ptr().add(4), self.1);
             }
         }
-        #[inline(always)]
-        fn add(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_add_ps(self.0, o.0), _mm_add_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn sub(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_sub_ps(self.0, o.0), _mm_sub_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn mul(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_mul_ps(self.0, o.0), _mm_mul_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn div(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_div_ps(self.0, o.0), _mm_div_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn min(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_min_ps(self.0, o.0), _mm_min_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn max(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_max_ps(self.0, o.0), _mm_max_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn lt(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_cmplt_ps(self.0, o.0), _mm_cmplt_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn le(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_cmple_ps(self.0, o.0), _mm_cmple_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn gt(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_cmpgt_ps(self.0, o.0), _mm_cmpgt_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn ge(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_cmpge_ps(self.0, o.0), _mm_cmpge_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn eq(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_cmpeq_ps(self.0, o.0), _mm_cmpeq_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn ne(self, o: Self) -> Self {
+        binary! { Sse41, two halves:
+            add => _mm_add_ps,
+            sub => _mm_sub_ps,
+            mul => _mm_mul_ps,
+            div => _mm_div_ps,
+            min => _mm_min_ps,
+            max => _mm_max_ps,
+            lt => _mm_cmplt_ps,
+            le => _mm_cmple_ps,
+            gt => _mm_cmpgt_ps,
+            ge => _mm_cmpge_ps,
+            eq => _mm_cmpeq_ps,
             // `cmpneq` is unordered: true when either operand is NaN, like Rust's `!=`.
-            unsafe { Sse41(_mm_cmpneq_ps(self.0, o.0), _mm_cmpneq_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn and(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_and_ps(self.0, o.0), _mm_and_ps(self.1, o.1)) }
-        }
-        #[inline(always)]
-        fn or(self, o: Self) -> Self {
-            unsafe { Sse41(_mm_or_ps(self.0, o.0), _mm_or_ps(self.1, o.1)) }
+            ne => _mm_cmpneq_ps,
+            and => _mm_and_ps,
+            or => _mm_or_ps,
         }
         #[inline(always)]
         fn bits(self) -> u32 {
