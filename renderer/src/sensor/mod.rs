@@ -302,20 +302,31 @@ mod tests {
         }
     }
 
-    #[test]
-    fn shot_noise_has_poisson_mean_and_variance() {
-        let (w, h) = (256, 256);
-        let radiance = vec![1.0f32; w * h];
+    /// The mean and variance of the DN of a `side`² image of uniform `radiance` through
+    /// [`spec`] with `electrons_per_radiance` and `noise`, from `seed`.
+    fn noise_stats(
+        side: usize,
+        radiance: f32,
+        electrons_per_radiance: f64,
+        noise: NoiseSpec,
+        seed: u64,
+    ) -> (f64, f64) {
         let s = SensorSpec {
-            exposure: Exposure::ElectronsPerRadiance(400.0),
-            noise: NoiseSpec {
-                shot: true,
-                ..NoiseSpec::default()
-            },
+            exposure: Exposure::ElectronsPerRadiance(electrons_per_radiance),
+            noise,
             ..spec()
         };
-        let img = expose(&radiance, w, h, &s, 1.0, 3);
-        let (mean, var) = stats(img.dn.iter().map(|&d| d as f64));
+        let img = expose(&vec![radiance; side * side], side, side, &s, 1.0, seed);
+        stats(img.dn.iter().map(|&d| d as f64))
+    }
+
+    #[test]
+    fn shot_noise_has_poisson_mean_and_variance() {
+        let shot = NoiseSpec {
+            shot: true,
+            ..NoiseSpec::default()
+        };
+        let (mean, var) = noise_stats(256, 1.0, 400.0, shot, 3);
         // 65536 samples: the mean is within 0.1 e⁻ (≈ 5σ) and the variance within 3 %.
         assert!((mean - 400.0).abs() < 0.4, "mean {mean}");
         assert!((var / 400.0 - 1.0).abs() < 0.03, "variance {var}");
@@ -323,18 +334,11 @@ mod tests {
 
     #[test]
     fn read_noise_has_the_given_variance() {
-        let (w, h) = (256, 256);
-        let radiance = vec![1.0f32; w * h];
-        let s = SensorSpec {
-            exposure: Exposure::ElectronsPerRadiance(1000.0),
-            noise: NoiseSpec {
-                read_sigma_e: 20.0,
-                ..NoiseSpec::default()
-            },
-            ..spec()
+        let read = NoiseSpec {
+            read_sigma_e: 20.0,
+            ..NoiseSpec::default()
         };
-        let img = expose(&radiance, w, h, &s, 1.0, 3);
-        let (mean, var) = stats(img.dn.iter().map(|&d| d as f64));
+        let (mean, var) = noise_stats(256, 1.0, 1000.0, read, 3);
         assert!((mean - 1000.0).abs() < 0.5, "mean {mean}");
         // Rounding adds 1/12 DN² of variance.
         assert!(
@@ -345,17 +349,11 @@ mod tests {
 
     #[test]
     fn dark_current_adds_its_mean() {
-        let radiance = vec![0.0f32; 128 * 128];
-        let s = SensorSpec {
-            exposure: Exposure::ElectronsPerRadiance(1.0),
-            noise: NoiseSpec {
-                dark_current_e: 50.0,
-                ..NoiseSpec::default()
-            },
-            ..spec()
+        let dark = NoiseSpec {
+            dark_current_e: 50.0,
+            ..NoiseSpec::default()
         };
-        let img = expose(&radiance, 128, 128, &s, 1.0, 1);
-        let (mean, var) = stats(img.dn.iter().map(|&d| d as f64));
+        let (mean, var) = noise_stats(128, 0.0, 1.0, dark, 1);
         assert!(
             (mean - 50.0).abs() < 0.3 && (var / 50.0 - 1.0).abs() < 0.06,
             "{mean} {var}"
