@@ -425,6 +425,15 @@ mod tests {
         (vec![bins], total)
     }
 
+    /// The Itokawa analog's mesh (seed 1) and its body, flat-shaded.
+    fn itokawa() -> (TriMesh, Body) {
+        let mesh = crate::geometry::analogs::find("itokawa")
+            .expect("the Itokawa analog exists")
+            .mesh(1);
+        let body = Body::from_mesh(mesh.clone(), false);
+        (mesh, body)
+    }
+
     #[test]
     fn octants_are_the_arctangent_bins() {
         let by_atan = |x: f32, y: f32| {
@@ -504,10 +513,7 @@ mod tests {
         assert_eq!(map.mean_measure(), 0.0);
 
         // The Itokawa analog's neck and craters rise over some faces' horizons.
-        let mesh = crate::geometry::analogs::find("itokawa")
-            .expect("the Itokawa analog exists")
-            .mesh(1);
-        let body = Body::from_mesh(mesh.clone(), false);
+        let (mesh, body) = itokawa();
         let map = HorizonMap::build(&body, &mesh);
         assert!((0..mesh.faces.len() as u32).any(|f| map.region(&body, &mesh, f).is_some()));
         assert!(map.mean_measure() > 0.0 && map.mean_measure() < 0.5);
@@ -515,10 +521,7 @@ mod tests {
 
     #[test]
     fn lazy_entries_are_the_built_ones_in_any_order_and_on_any_thread() {
-        let mesh = crate::geometry::analogs::find("itokawa")
-            .expect("the Itokawa analog exists")
-            .mesh(1);
-        let body = Body::from_mesh(mesh.clone(), false);
+        let (mesh, body) = itokawa();
         let built = HorizonMap::build(&body, &mesh);
         assert_eq!(built.probed(), mesh.faces.len());
         let lazy = HorizonMap::lazy(&body, &mesh);
@@ -568,10 +571,7 @@ mod tests {
 
     #[test]
     fn grouped_faces_share_the_entry_of_their_cells_first_face() {
-        let mesh = crate::geometry::analogs::find("itokawa")
-            .expect("the Itokawa analog exists")
-            .mesh(1);
-        let body = Body::from_mesh(mesh.clone(), false);
+        let (mesh, body) = itokawa();
         let per_face = HorizonMap::lazy(&body, &mesh);
         let n = mesh.faces.len() as u32;
         assert!((0..n).all(|f| per_face.entry_face(f) == f));
