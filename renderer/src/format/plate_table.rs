@@ -68,6 +68,37 @@ impl<'a> Lines<'a> {
         self.at += 1;
         Ok((*n, words.clone()))
     }
+
+    /// `count` lines `k a b c` with `k` counting from 1, each `what` (`vertex`, `plate`) read
+    /// from its `a b c` by `read`.
+    fn numbered<T>(
+        &mut self,
+        origin: &Path,
+        count: usize,
+        what: &str,
+        read: impl Fn(&Path, usize, &[&str]) -> Result<T>,
+    ) -> Result<Vec<T>> {
+        let (last, id) = (format!("the last {what}"), format!("a {what} id"));
+        let mut out = Vec::with_capacity(count);
+        for k in 1..=count {
+            let (n, w) = self.next(origin, &last)?;
+            expect_words(origin, n, &w, 4)?;
+            if number::<usize>(origin, n, w[0], &id)? != k {
+                return Err(err(origin, format!("line {n}: expected {what} id {k}")));
+            }
+            out.push(read(origin, n, &w[1..])?);
+        }
+        Ok(out)
+    }
+
+    /// Refuses a line after the last plate.
+    fn end(&mut self, origin: &Path) -> Result<()> {
+        if self.left() > 0 {
+            let (n, _) = self.next(origin, "")?;
+            return Err(err(origin, format!("line {n}: data after the last plate")));
+        }
+        Ok(())
+    }
 }
 
 fn number<T: std::str::FromStr>(origin: &Path, line: usize, word: &str, what: &str) -> Result<T> {
@@ -152,31 +183,12 @@ pub fn parse(bytes: &[u8], origin: &Path) -> Result<(TriMesh, MeshReport)> {
             let mut lines = Lines::new(text()?);
             let (n, w) = lines.next(origin, "the vertex count")?;
             let nv = count(origin, n, w[0], 1, lines.left())?;
-            let mut vertices = Vec::with_capacity(nv);
-            for k in 1..=nv {
-                let (n, w) = lines.next(origin, "the last vertex")?;
-                expect_words(origin, n, &w, 4)?;
-                if number::<usize>(origin, n, w[0], "a vertex id")? != k {
-                    return Err(err(origin, format!("line {n}: expected vertex id {k}")));
-                }
-                vertices.push(xyz(origin, n, &w[1..])?);
-            }
+            let vertices = lines.numbered(origin, nv, "vertex", xyz)?;
             let (n, w) = lines.next(origin, "the plate count")?;
             expect_words(origin, n, &w, 1)?;
             let np = count(origin, n, w[0], 1, lines.left())?;
-            let mut faces = Vec::with_capacity(np);
-            for k in 1..=np {
-                let (n, w) = lines.next(origin, "the last plate")?;
-                expect_words(origin, n, &w, 4)?;
-                if number::<usize>(origin, n, w[0], "a plate id")? != k {
-                    return Err(err(origin, format!("line {n}: expected plate id {k}")));
-                }
-                faces.push(plate(origin, n, &w[1..])?);
-            }
-            if lines.left() > 0 {
-                let (n, _) = lines.next(origin, "")?;
-                return Err(err(origin, format!("line {n}: data after the last plate")));
-            }
+            let faces = lines.numbered(origin, np, "plate", plate)?;
+            lines.end(origin)?;
             (vertices, faces)
         }
         TableLayout::Ver => {
@@ -203,10 +215,7 @@ pub fn parse(bytes: &[u8], origin: &Path) -> Result<(TriMesh, MeshReport)> {
                 expect_words(origin, n, &w, 3)?;
                 faces.push(plate(origin, n, &w)?);
             }
-            if lines.left() > 0 {
-                let (n, _) = lines.next(origin, "")?;
-                return Err(err(origin, format!("line {n}: data after the last plate")));
-            }
+            lines.end(origin)?;
             (vertices, faces)
         }
     };
@@ -281,5 +290,38 @@ mod tests {
         );
         assert!(e("2 1\n0 0 0\n1 0 0\n3\n1 2 0\n").contains("vertex numbers count from 1"));
         assert!(e("hello world\n").contains("not a vertex/facet table"));
+    }
+
+    #[test]
+    fn a_misnumbered_or_overlong_table_is_an_error_naming_the_line() {
+        let o = Path::new("p.tab");
+        let e = |t: &str| parse(t.as_bytes(), o).unwrap_err().to_string();
+        let pv = to_plate_vertex_text(&tetra());
+        let ver = to_ver_text(&tetra());
+        let last_plate = pv.lines().last().unwrap().to_owned();
+        for (text, message) in [
+            (
+                pv.replacen("\n2 ", "\n3 ", 1),
+                "line 3: expected vertex id 2",
+            ),
+            (
+                pv.replace(&last_plate, &last_plate.replacen('4', "5", 1)),
+                "line 10: expected plate id 4",
+            ),
+            (
+                pv.replace(&last_plate, &last_plate.replacen('4', "x", 1)),
+                "line 10: `x` is not a plate id",
+            ),
+            (
+                pv.clone() + "5 0 0 0\n",
+                "line 11: data after the last plate",
+            ),
+            (
+                ver.clone() + "1 2 3\n",
+                "line 14: data after the last plate",
+            ),
+        ] {
+            assert_eq!(e(&text), format!("p.tab: plate table: {message}"), "{text}");
+        }
     }
 }
