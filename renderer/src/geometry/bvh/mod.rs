@@ -110,17 +110,19 @@ impl MeshBvh {
         self.face_of.is_empty()
     }
 
-    /// The hit record for the triangle in leaf slot `slot`.
+    /// The hit record for the triangle in leaf slot `slot`; `None` for [`NO_SLOT`] (no hit).
     #[inline]
-    fn hit_record(&self, slot: u32, t: f32, b1: f32, b2: f32) -> TriangleHit {
-        let tri = &self.triangles[slot as usize];
-        TriangleHit {
-            t,
-            face: self.face_of[slot as usize],
-            b1,
-            b2,
-            position: tri.v0 + b1 * tri.e1 + b2 * tri.e2,
-        }
+    fn hit_record(&self, slot: u32, t: f32, b1: f32, b2: f32) -> Option<TriangleHit> {
+        (slot != NO_SLOT).then(|| {
+            let tri = &self.triangles[slot as usize];
+            TriangleHit {
+                t,
+                face: self.face_of[slot as usize],
+                b1,
+                b2,
+                position: tri.v0 + b1 * tri.e1 + b2 * tri.e2,
+            }
+        })
     }
 
     /// The closest hit along `origin + t·dir`, `tmin < t < tmax` (`dir` need not be unit),
@@ -153,7 +155,7 @@ impl MeshBvh {
     ) -> Option<TriangleHit> {
         let ray = ScalarRay::new(origin, dir, tmin);
         let best = self.wide.closest(level.usable(), &ray, tmax);
-        (best.slot != NO_SLOT).then(|| self.hit_record(best.slot, best.t, best.b1, best.b2))
+        self.hit_record(best.slot, best.t, best.b1, best.b2)
     }
 
     /// [`MeshBvh::closest_hit`] through the binary tree, one box pair at a time: the reference
@@ -178,7 +180,7 @@ impl MeshBvh {
             }
             true
         });
-        (best.slot != NO_SLOT).then(|| self.hit_record(best.slot, best.t, best.b1, best.b2))
+        self.hit_record(best.slot, best.t, best.b1, best.b2)
     }
 
     /// True when nothing blocks the segment `origin + t·dir`, `tmin < t < tmax`, through the
@@ -242,10 +244,7 @@ impl MeshBvh {
         packet: &RayPacket,
     ) -> [Option<TriangleHit>; LANES] {
         let hits: PacketHits = packet::closest(level, &self.bvh.nodes, &self.triangles, packet);
-        std::array::from_fn(|l| {
-            (hits.slot[l] != NO_SLOT)
-                .then(|| self.hit_record(hits.slot[l], hits.t[l], hits.b1[l], hits.b2[l]))
-        })
+        std::array::from_fn(|l| self.hit_record(hits.slot[l], hits.t[l], hits.b1[l], hits.b2[l]))
     }
 
     /// Bit `l` set when lane `l` of `packet` is active and nothing blocks its segment: the same
