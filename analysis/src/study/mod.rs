@@ -4,7 +4,8 @@
 //! [`cube`] (normalised and morphed models) → one scene per model and [`view`], rendered into
 //! the image store ([`images`]) → the centroiding methods ([`estimates`]) → the results
 //! [`table`], the evaluation of the selection methods ([`selection`]), the error and final
-//! cubes ([`error_cubes`]) and their CSV [`export`], [`plots`] and the [`report`].
+//! cubes ([`error_cubes`]) and their CSV [`export`], [`plots`] and the [`report`] (which sets the
+//! paper's findings, data in [`paper_findings`], beside the run's).
 //! The value types a run passes along ([`options`], [`outcome`], [`results`],
 //! [`sweep_results`]) sit below the stages; the [`executor`] renders and analyses a list of
 //! images; [`run`] and [`sweep`] drive it (a sweep runs one study per value of a swept
@@ -23,6 +24,7 @@ pub mod knowledge;
 pub mod merge;
 pub mod options;
 pub mod outcome;
+pub mod paper_findings;
 pub mod plots;
 pub mod render_plan;
 pub mod report;

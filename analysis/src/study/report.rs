@@ -16,6 +16,9 @@ use renderer::scene::BounceSampling;
 use super::error_cubes::{FinalCell, MethodStats, method_stats};
 use super::estimates::is_paper_form;
 use super::outcome::Timings;
+use super::paper_findings::{
+    BestOn, BestOnSome, Close, LargeError, LayerTrend, MaximumOn, Versatile, paper_findings,
+};
 use super::results::StudyResults;
 use super::spec::RenderPlan;
 use super::sweep_results::SweepResults;
@@ -104,224 +107,263 @@ fn wins(fin: &[FinalCell], method: &str, keep: impl Fn(&FinalCell) -> bool) -> u
         .count()
 }
 
-/// The paper's findings, each with ours and a verdict.
+/// The paper's findings ([`paper_findings`]), each with ours and a verdict.
 fn findings(res: &StudyResults, stats: &[MethodStats]) -> Vec<Vec<String>> {
-    let rows = res.rows;
-    let stat = |m: &str| stats.iter().find(|s| s.method == m);
-    let mut out = Vec::new();
-    let at = |s: &MethodStats| {
-        s.max_at
-            .as_ref()
-            .map_or("–".into(), |(m, n, v)| format!("{n} {m} {v}"))
-    };
-    let not_run = |what: &str| vec![what.to_string(), "–".into(), "not in this run".into()];
+    let f = paper_findings();
+    let mut out = vec![versatile(res, stats, &f.versatile)];
+    out.extend(f.maximum_on.iter().map(|m| maximum_on(res, stats, m)));
+    out.push(close(res, stats, &f.close));
+    out.push(best_on(res, stats, &f.best_on));
+    out.push(layer_trend(res, stats, &f.layer_trend));
+    out.push(best_on_some(res, stats, &f.best_on_some));
+    out.push(large_error(res, &f.large_error));
+    out
+}
+
+/// A finding's row when this run cannot check it.
+fn not_run(claim: &str) -> Vec<String> {
+    vec![claim.to_string(), "–".into(), "not in this run".into()]
+}
+
+fn stat<'a>(stats: &'a [MethodStats], method: &str) -> Option<&'a MethodStats> {
+    stats.iter().find(|s| s.method == method)
+}
+
+/// "`n` `model` `view`" of a method's largest error.
+fn max_place(s: &MethodStats) -> String {
+    s.max_at
+        .as_ref()
+        .map_or("–".into(), |(m, n, v)| format!("{n} {m} {v}"))
+}
+
+fn versatile(res: &StudyResults, stats: &[MethodStats], claim: &Versatile) -> Vec<String> {
+    let method = claim.method.as_str();
     let paper: Vec<&MethodStats> = stats.iter().filter(|s| s.paper_form).collect();
+    let Some(ours) = stat(stats, method).filter(|_| paper.len() > 1) else {
+        return not_run(&claim.claim);
+    };
+    let lowest_max = paper
+        .iter()
+        .filter(|s| s.max_px.is_some())
+        .min_by(|a, b| a.max_px.unwrap().total_cmp(&b.max_px.unwrap()));
+    let most_wins = paper
+        .iter()
+        .map(|s| (wins(res.final_paper, &s.method, |_| true), s.method.clone()))
+        .max();
+    let agrees_max = lowest_max.is_some_and(|s| s.method == method);
+    let agrees_wins = most_wins.as_ref().is_some_and(|w| w.1 == method);
+    let verdict = match (agrees_max, agrees_wins) {
+        (true, true) => "agrees",
+        (true, false) | (false, true) => "partly agrees",
+        _ => "disagrees",
+    };
+    vec![
+        claim.claim.clone(),
+        format!(
+            "{}'s worst CEE {} px (lowest of the paper's methods: {}); best paper method on {} of {} models (most: {} with {})",
+            short_name(method),
+            px(ours.max_px),
+            lowest_max.map_or("–".into(), |s| s.method.clone()),
+            wins(res.final_paper, method, |_| true),
+            res.final_paper.len(),
+            most_wins.as_ref().map_or("–".into(), |w| w.1.clone()),
+            most_wins.as_ref().map_or(0, |w| w.0),
+        ),
+        verdict.into(),
+    ]
+}
 
-    // 1. CoB the most versatile.
-    let finding = "CoB is the most versatile method".to_string();
-    match stat("cob") {
-        Some(cob) if paper.len() > 1 => {
-            let lowest_max = paper
-                .iter()
-                .filter(|s| s.max_px.is_some())
-                .min_by(|a, b| a.max_px.unwrap().total_cmp(&b.max_px.unwrap()));
-            let most_wins = paper
-                .iter()
-                .map(|s| (wins(res.final_paper, &s.method, |_| true), s.method.clone()))
-                .max();
-            let cob_wins = wins(res.final_paper, "cob", |_| true);
-            let agrees_max = lowest_max.is_some_and(|s| s.method == "cob");
-            let agrees_wins = most_wins.as_ref().is_some_and(|w| w.1 == "cob");
-            let verdict = match (agrees_max, agrees_wins) {
-                (true, true) => "agrees",
-                (true, false) | (false, true) => "partly agrees",
-                _ => "disagrees",
-            };
-            out.push(vec![
-                finding,
-                format!(
-                    "CoB's worst CEE {} px (lowest of the paper's methods: {}); best paper method on {} of {} models (most: {} with {})",
-                    px(cob.max_px),
-                    lowest_max.map_or("–".into(), |s| s.method.clone()),
-                    cob_wins,
-                    res.final_paper.len(),
-                    most_wins.as_ref().map_or("–".into(), |w| w.1.clone()),
-                    most_wins.as_ref().map_or(0, |w| w.0),
-                ),
-                verdict.into(),
-            ]);
-        }
-        _ => out.push(not_run(&finding)),
-    }
+fn maximum_on(res: &StudyResults, stats: &[MethodStats], claim: &MaximumOn) -> Vec<String> {
+    let Some(s) = stat(stats, &claim.method) else {
+        return not_run(&claim.claim);
+    };
+    let on_model = cee_at(res.rows, &claim.method, claim.model, None);
+    let there = s
+        .max_at
+        .as_ref()
+        .is_some_and(|(m, _, _)| *m == cell_stem(claim.model));
+    vec![
+        claim.claim.clone(),
+        format!(
+            "max {} px at {}; {}'s worst view {} px",
+            px(s.max_px),
+            max_place(s),
+            claim.body,
+            px(on_model)
+        ),
+        if there {
+            "agrees on where".into()
+        } else {
+            "disagrees on where (pixel values depend on the framing, which the paper does not give)"
+                .into()
+        },
+    ]
+}
 
-    // 2 and 3. CoB and IWC maxima on Juno (1,9,9).
-    for (method, paper_px, name) in [("cob", 31.0, "CoB"), ("iwc", 34.5, "IWC")] {
-        let finding = format!("{name}'s max ≈ {paper_px} px, on Juno (1,9,9)");
-        match (stat(method), cee_at(rows, method, [1, 9, 9], None)) {
-            (Some(s), juno) => {
-                let on_juno = s.max_at.as_ref().is_some_and(|(m, _, _)| m == "1-9-9");
-                out.push(vec![
-                    finding,
-                    format!(
-                        "max {} px at {}; Juno's worst view {} px",
-                        px(s.max_px),
-                        at(s),
-                        px(juno)
-                    ),
-                    if on_juno {
-                        "agrees on where".into()
-                    } else {
-                        "disagrees on where (pixel values depend on the framing, which the paper does not give)".into()
-                    },
-                ]);
-            }
-            _ => out.push(not_run(&finding)),
-        }
-    }
-
-    // 4. IWC close to CoB.
-    let finding = "IWC is close to CoB".to_string();
+fn close(res: &StudyResults, stats: &[MethodStats], claim: &Close) -> Vec<String> {
+    let rows = res.rows;
     let mut diffs: Vec<f64> = rows
         .iter()
-        .filter(|r| r.method == "iwc")
+        .filter(|r| r.method == claim.method)
         .filter_map(|r| {
             let c = rows
                 .iter()
-                .find(|c| c.method == "cob" && c.coords == r.coords && c.view == r.view)?;
+                .find(|c| c.method == claim.to && c.coords == r.coords && c.view == r.view)?;
             Some((r.cee_px? - c.cee_px?).abs())
         })
         .collect();
-    if let Some(m) = super::error_cubes::median(&mut diffs) {
-        let cob_median = stat("cob").and_then(|s| s.median_px).unwrap_or(f64::NAN);
-        out.push(vec![
-            finding,
-            format!(
-                "median |CEE_IWC − CEE_CoB| = {m:.2} px over {} images (CoB's median CEE {cob_median:.2} px)",
-                diffs.len()
-            ),
-            if m <= 0.5 * cob_median.max(1.0) {
-                "agrees".into()
-            } else {
-                "disagrees".into()
-            },
-        ]);
-    } else {
-        out.push(not_run(&finding));
-    }
+    let Some(m) = super::error_cubes::median(&mut diffs) else {
+        return not_run(&claim.claim);
+    };
+    let other_median = stat(stats, &claim.to)
+        .and_then(|s| s.median_px)
+        .unwrap_or(f64::NAN);
+    let (name, other) = (short_name(&claim.method), short_name(&claim.to));
+    vec![
+        claim.claim.clone(),
+        format!(
+            "median |CEE_{name} − CEE_{other}| = {m:.2} px over {} images ({other}'s median CEE {other_median:.2} px)",
+            diffs.len()
+        ),
+        if m <= 0.5 * other_median.max(1.0) {
+            "agrees".into()
+        } else {
+            "disagrees".into()
+        },
+    ]
+}
 
-    // 5. IWC best on regular elongated bodies (Toutatis, Gaspra).
-    let finding =
-        "IWC is best on regular elongated bodies (Toutatis (9,9,1), Gaspra (5,9,9))".to_string();
+fn best_on(res: &StudyResults, stats: &[MethodStats], claim: &BestOn) -> Vec<String> {
     let cells: Vec<&FinalCell> = res
         .final_paper
         .iter()
-        .filter(|f| f.coords == [9, 9, 1] || f.coords == [5, 9, 9])
+        .filter(|f| claim.models.contains(&f.coords))
         .collect();
-    if cells.is_empty() || stat("iwc").is_none() {
-        out.push(not_run(&finding));
-    } else {
-        let text: Vec<String> = cells
-            .iter()
-            .map(|f| {
-                format!(
-                    "{} {}: best {} ({} px), IWC {} px, CoB {} px",
-                    f.name,
-                    coords(f.coords),
-                    f.best.as_deref().unwrap_or("–"),
-                    px(f.best_cee_px),
-                    px(f.means.get("iwc").copied().flatten()),
-                    px(f.means.get("cob").copied().flatten()),
-                )
-            })
-            .collect();
-        let n_iwc = cells
-            .iter()
-            .filter(|f| f.best.as_deref() == Some("iwc"))
-            .count();
-        out.push(vec![
-            finding,
-            text.join("; "),
-            match n_iwc {
-                n if n == cells.len() => "agrees".into(),
-                0 => "disagrees".into(),
-                _ => "partly agrees".into(),
-            },
-        ]);
+    if cells.is_empty() || stat(stats, &claim.method).is_none() {
+        return not_run(&claim.claim);
     }
+    let text: Vec<String> = cells
+        .iter()
+        .map(|f| {
+            format!(
+                "{} {}: best {} ({} px), IWC {} px, CoB {} px",
+                f.name,
+                coords(f.coords),
+                f.best.as_deref().unwrap_or("–"),
+                px(f.best_cee_px),
+                px(f.means.get("iwc").copied().flatten()),
+                px(f.means.get("cob").copied().flatten()),
+            )
+        })
+        .collect();
+    let n_best = cells
+        .iter()
+        .filter(|f| f.best.as_deref() == Some(claim.method.as_str()))
+        .count();
+    vec![
+        claim.claim.clone(),
+        text.join("; "),
+        match n_best {
+            n if n == cells.len() => "agrees".into(),
+            0 => "disagrees".into(),
+            _ => "partly agrees".into(),
+        },
+    ]
+}
 
-    // 6. CLS excellent on near-spherical bodies, poor on irregular ones, max ≈ 100 px on Eros.
-    let finding = "CLS (binarised) is excellent on near-spherical bodies (layer 1), poor on irregular ones (layer 9); max ≈ 100 px, on Eros (9,5,5)".to_string();
-    match stat("cls-bin") {
-        Some(s) => {
-            let l1 = method_stats(rows, "cls-bin", |r| r.coords[0] == 1);
-            let l9 = method_stats(rows, "cls-bin", |r| r.coords[0] == 9);
-            let better = match (l1.median_px, l9.median_px) {
-                (Some(a), Some(b)) => Some(a < b),
-                _ => None,
-            };
-            let on_eros = s.max_at.as_ref().is_some_and(|(m, _, _)| m == "9-5-5");
-            out.push(vec![
-                finding,
-                format!(
-                    "median CEE layer 1 {} px, layer 9 {} px; max {} px at {}; Eros's worst view {} px",
-                    px(l1.median_px),
-                    px(l9.median_px),
-                    px(s.max_px),
-                    at(s),
-                    px(cee_at(rows, "cls-bin", [9, 5, 5], None))
-                ),
-                match (better, on_eros) {
-                    (Some(true), true) => "agrees".into(),
-                    (Some(true), false) => "agrees on the trend, not on where the max is".into(),
-                    (Some(false), _) => "disagrees".into(),
-                    (None, _) => "not in this run (needs layers 1 and 9)".into(),
-                },
-            ]);
-        }
-        None => out.push(not_run(&finding)),
-    }
+fn layer_trend(res: &StudyResults, stats: &[MethodStats], claim: &LayerTrend) -> Vec<String> {
+    let rows = res.rows;
+    let method = claim.method.as_str();
+    let Some(s) = stat(stats, method) else {
+        return not_run(&claim.claim);
+    };
+    let good = method_stats(rows, method, |r| r.coords[0] == claim.good_layer);
+    let poor = method_stats(rows, method, |r| r.coords[0] == claim.poor_layer);
+    let better = match (good.median_px, poor.median_px) {
+        (Some(a), Some(b)) => Some(a < b),
+        _ => None,
+    };
+    let there = s
+        .max_at
+        .as_ref()
+        .is_some_and(|(m, _, _)| *m == cell_stem(claim.max_model));
+    vec![
+        claim.claim.clone(),
+        format!(
+            "median CEE layer {} {} px, layer {} {} px; max {} px at {}; {}'s worst view {} px",
+            claim.good_layer,
+            px(good.median_px),
+            claim.poor_layer,
+            px(poor.median_px),
+            px(s.max_px),
+            max_place(s),
+            claim.max_body,
+            px(cee_at(rows, method, claim.max_model, None))
+        ),
+        match (better, there) {
+            (Some(true), true) => "agrees".into(),
+            (Some(true), false) => "agrees on the trend, not on where the max is".into(),
+            (Some(false), _) => "disagrees".into(),
+            (None, _) => format!(
+                "not in this run (needs layers {} and {})",
+                claim.good_layer, claim.poor_layer
+            ),
+        },
+    ]
+}
 
-    // 7. EF max ≈ 30 px, best on some spherical and ellipsoidal bodies.
-    let finding =
-        "EF's max ≈ 30 px; best on some spherical and ellipsoidal bodies (layers 1–5)".to_string();
-    match stat("ef") {
-        Some(s) => {
-            let n = wins(res.final_paper, "ef", |f| f.coords[0] <= 5);
-            let total = res.final_paper.iter().filter(|f| f.coords[0] <= 5).count();
-            out.push(vec![
-                finding,
-                format!(
-                    "max {} px at {}; best paper method on {n} of {total} models of layers 1–5",
-                    px(s.max_px),
-                    at(s)
-                ),
-                if n > 0 && n < total {
-                    "agrees that it is best on some".into()
-                } else if n == 0 {
-                    "disagrees: best on none".into()
-                } else {
-                    "disagrees: best on all".into()
-                },
-            ]);
-        }
-        None => out.push(not_run(&finding)),
-    }
+fn best_on_some(res: &StudyResults, stats: &[MethodStats], claim: &BestOnSome) -> Vec<String> {
+    let Some(s) = stat(stats, &claim.method) else {
+        return not_run(&claim.claim);
+    };
+    let counted = |f: &FinalCell| f.coords[0] <= claim.up_to_layer;
+    let n = wins(res.final_paper, &claim.method, counted);
+    let total = res.final_paper.iter().filter(|f| counted(f)).count();
+    vec![
+        claim.claim.clone(),
+        format!(
+            "max {} px at {}; best paper method on {n} of {total} models of layers 1–{}",
+            px(s.max_px),
+            max_place(s),
+            claim.up_to_layer
+        ),
+        if n > 0 && n < total {
+            "agrees that it is best on some".into()
+        } else if n == 0 {
+            "disagrees: best on none".into()
+        } else {
+            "disagrees: best on all".into()
+        },
+    ]
+}
 
-    // 8. Toutatis EF in z.
-    let finding = "EF errs up to 15 px on Toutatis (9,9,1) in the z view".to_string();
-    match cee_at(rows, "ef", [9, 9, 1], Some(View::Z)) {
-        Some(e) => out.push(vec![
-            finding,
+fn large_error(res: &StudyResults, claim: &LargeError) -> Vec<String> {
+    match cee_at(res.rows, &claim.method, claim.model, Some(claim.view)) {
+        Some(e) => vec![
+            claim.claim.clone(),
             format!("{e:.2} px"),
-            if e > 5.0 {
+            if e > claim.large_px {
                 "agrees that it is large".into()
             } else {
                 "disagrees: small here".into()
             },
-        ]),
-        None => out.push(not_run(&finding)),
+        ],
+        None => not_run(&claim.claim),
     }
-    out
+}
+
+/// A method's name as the paper writes it (`cob` → CoB).
+fn short_name(method: &str) -> String {
+    match method {
+        "cob" => "CoB".into(),
+        "iwc" => "IWC".into(),
+        other => other.to_uppercase(),
+    }
+}
+
+/// A model's file stem, `l-r-c`.
+fn cell_stem(c: [u8; 3]) -> String {
+    format!("{}-{}-{}", c[0], c[1], c[2])
 }
 
 /// The setup table's row for the base models' surface detail (`[cube.detail]`).
