@@ -5,7 +5,7 @@ use std::path::Path;
 
 use image::{Rgb, RgbImage};
 
-use crate::error::{AnalysisError, Result};
+use crate::error::Result;
 use crate::image_io::Image;
 use crate::result::MethodResult;
 
@@ -13,19 +13,14 @@ const RED: Rgb<u8> = Rgb([255, 40, 40]);
 const GREEN: Rgb<u8> = Rgb([40, 255, 40]);
 
 /// Draws `results` (and `truth`, the true centre) over `image`, scaled so that its brightest
-/// pixel is white, and writes it as an RGB PNG.
+/// pixel is white, and writes it as an RGB PNG (atomically).
 pub fn write_overlay(
     image: &Image,
     results: &[MethodResult],
     truth: Option<[f64; 2]>,
     path: &Path,
 ) -> Result<()> {
-    render_overlay(image, results, truth)
-        .save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| match e {
-            image::ImageError::IoError(io) => AnalysisError::io(path, io),
-            other => AnalysisError::Invalid(format!("{}: {other}", path.display())),
-        })
+    crate::atomic_write::png(path, &render_overlay(image, results, truth))
 }
 
 /// The overlay as an RGB image (see [`write_overlay`]).
