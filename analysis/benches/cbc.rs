@@ -6,14 +6,13 @@
 use std::hint::black_box;
 use std::path::Path;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
 use analysis::Image;
+use analysis::image_io::render_image;
 use analysis::methods::cbc::{Cbc, ShapeModel, ShapePrior};
 use analysis::methods::{Context, Method};
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
-use renderer::render::{RenderOptions, render_in_memory};
 use renderer::scene::{CameraSpec, SceneSpec, SunSpec};
 use renderer::world::World;
 
@@ -26,19 +25,10 @@ fn scene() -> (Image, Context) {
         .with_camera(camera)
         .with_sun(SunSpec::phase_azimuth(40.0, 30.0))
         .with_sampling(16, 2);
-    let world = World::new(spec).unwrap();
-    let rendered = render_in_memory(
-        &world,
-        &RenderOptions::default(),
-        &|_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
-    let s = &rendered.sensor;
-    let image = Image::new(s.width, s.height, s.dn.iter().map(|&d| d as f32).collect()).unwrap();
+    let (image, sidecar) = render_image(&World::new(spec).unwrap()).unwrap();
     let ctx = Context {
         shape: Some(Arc::new(ShapePrior::new(Arc::new(model)))),
-        ..Context::with_geometry_from_sidecar(&rendered.sidecar, Path::new("itokawa.json")).unwrap()
+        ..Context::with_geometry_from_sidecar(&sidecar, Path::new("itokawa.json")).unwrap()
     };
     (image, ctx)
 }

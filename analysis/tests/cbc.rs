@@ -3,15 +3,14 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 
+use analysis::image_io::render_image;
 use analysis::methods::cbc::{SceneGeometry, ShapeModel, ShapePrior};
 use analysis::methods::{Context, Estimate, Method, Options, by_name};
 use analysis::sidecar::Sidecar;
 use analysis::{Image, Refusal};
 use glam::DVec3;
 use renderer::camera::distortion::{Brown, Distortion};
-use renderer::render::{RenderOptions, render_in_memory};
 use renderer::scene::{CameraSpec, LensSpec, LookAt, SceneSpec, SunSpec};
 use renderer::world::World;
 
@@ -53,17 +52,7 @@ fn render_through(
         .with_sun(SunSpec::phase_azimuth(phase_deg, 30.0))
         .with_sampling(16, 2)
         .with_seed(7);
-    let world = World::new(spec).unwrap();
-    let rendered = render_in_memory(
-        &world,
-        &RenderOptions::default(),
-        &|_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
-    let s = &rendered.sensor;
-    let image = Image::new(s.width, s.height, s.dn.iter().map(|&d| d as f32).collect()).unwrap();
-    (image, rendered.sidecar)
+    render_image(&World::new(spec).unwrap()).unwrap()
 }
 
 fn prior(name: &str) -> ShapePrior {
