@@ -468,6 +468,7 @@ fn norm2(v: &[f64; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::synthetic::{gaussian, uniform};
 
     const TRUE: Ellipse = Ellipse {
         cx: 312.7,
@@ -499,13 +500,7 @@ mod tests {
     #[test]
     fn noisy_points_and_partial_arcs() {
         // Deterministic Gaussian noise (Box–Muller on a LCG), σ = 0.5 px.
-        let mut s = 7u64;
-        let mut uniform = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
+        let mut uniform = uniform(7);
         for (arc, tol_c) in [
             (2.0 * std::f64::consts::PI, 0.15),
             (std::f64::consts::PI, 0.6),
@@ -520,21 +515,6 @@ mod tests {
                 })
                 .collect();
             close(&fit_ellipse(&pts).unwrap(), tol_c, 2.0 * tol_c, 0.02);
-        }
-    }
-
-    /// Deterministic standard normal samples (Box–Muller on a 64-bit LCG).
-    fn gaussian(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        let mut uniform = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-        };
-        move || {
-            let (u1, u2) = (uniform(), uniform());
-            (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
         }
     }
 

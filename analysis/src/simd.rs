@@ -32,9 +32,9 @@ pub fn avx2() -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Lighting;
     use crate::methods::{Context, Options, by_name};
-    use crate::synthetic::{asteroid_lobes, render_lobes};
-    use crate::{Image, Lighting};
+    use crate::synthetic::{asteroid_lobes, quantise, render_lobes};
 
     /// The paper study's six methods give the same estimates, bit for bit, with the AVX2
     /// kernels and without them (grey and binary CLS, in orthographic and perspective).
@@ -42,15 +42,7 @@ mod tests {
     fn estimates_do_not_depend_on_the_kernels() {
         let lighting = Lighting::new(40.0, 30.0);
         let img = render_lobes(256, 256, &asteroid_lobes(121.3, 130.6, 45.0), &lighting, 2);
-        let (_, max) = img.min_max();
-        let img = Image {
-            data: img
-                .data
-                .iter()
-                .map(|&x| (x / max * 230.0).round())
-                .collect(),
-            ..img
-        };
+        let img = quantise(&img, 230.0);
         for f_px in [None, Some(1500.0)] {
             let ctx = Context {
                 lighting: Some(lighting),

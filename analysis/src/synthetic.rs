@@ -123,6 +123,36 @@ fn shade(x: f64, y: f64, lobes: &[Lobe], rots: &[[[f64; 3]; 3]], sun: &[f64; 3])
     })
 }
 
+/// `img` as an 8-bit (or other) sensor would give it: scaled so that its brightest pixel is
+/// `full_scale` DN, and every pixel rounded to a whole DN.
+pub fn quantise(img: &Image, full_scale: f32) -> Image {
+    let (_, max) = img.min_max();
+    img.map(|x| (x / max * full_scale).round())
+}
+
+/// Deterministic uniform samples in (0, 1) from `seed`: a 64-bit linear congruential generator
+/// (Knuth's MMIX constants), its top 53 bits centred in their interval, so that the same seed
+/// gives a test the same noise on every machine.
+pub fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+}
+
+/// Deterministic standard normal samples from `seed`: Box–Muller on two [`uniform`] samples
+/// for each.
+pub fn gaussian(seed: u64) -> impl FnMut() -> f64 {
+    let mut uniform = uniform(seed);
+    move || {
+        let (u1, u2) = (uniform(), uniform());
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,6 +4,7 @@
 #![allow(clippy::too_many_arguments)]
 
 use analysis::methods::{Context, Method, Options, REGISTRY, by_name};
+use analysis::synthetic::{gaussian, quantise};
 use analysis::{Image, Lighting, Refusal};
 
 const ALL: [&str; 7] = [
@@ -86,11 +87,6 @@ fn sphere_image(
         let normal = [px, py, -(1.0 - rho2).sqrt()];
         (normal[0] * sun[0] + normal[1] * sun[1] + normal[2] * sun[2]).max(0.0)
     })
-}
-
-fn quantise(img: &Image, full_scale: f32) -> Image {
-    let (_, max) = img.min_max();
-    img.map(|x| (x / max * full_scale).round())
 }
 
 #[test]
@@ -308,17 +304,8 @@ fn blank_saturated_and_border_touching_images_are_refused() {
 
 /// Deterministic Gaussian noise (Box–Muller on a 64-bit LCG).
 fn add_noise(img: &Image, sigma: f32, offset: f32, seed: u64) -> Image {
-    let mut s = seed;
-    let mut uniform = move || {
-        s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((s >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    };
-    img.map(|x| {
-        let g = (-2.0 * uniform().ln()).sqrt() * (2.0 * std::f64::consts::PI * uniform()).cos();
-        (x + offset + sigma * g as f32).round().clamp(0.0, 255.0)
-    })
+    let mut g = gaussian(seed);
+    img.map(|x| (x + offset + sigma * g() as f32).round().clamp(0.0, 255.0))
 }
 
 #[test]
