@@ -6,11 +6,11 @@
 
 use std::hint::black_box;
 
-use analysis::methods::{Context, Options, by_name};
+use analysis::methods::{Context, Method, Options, by_name};
 use analysis::segment::detect;
-use analysis::synthetic::{asteroid_lobes, render_lobes};
+use analysis::synthetic::{asteroid_lobes, quantise, render_lobes};
 use analysis::{Image, Lighting};
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Bencher, Criterion, criterion_group, criterion_main};
 
 fn scene() -> (Image, Context) {
     let lighting = Lighting::new(40.0, 30.0);
@@ -22,20 +22,35 @@ fn scene() -> (Image, Context) {
         2,
     );
     // As an 8-bit sensor would give it.
-    let (_, max) = img.min_max();
-    let img = Image {
-        data: img
-            .data
-            .iter()
-            .map(|&x| (x / max * 230.0).round())
-            .collect(),
-        ..img
-    };
+    let img = quantise(&img, 230.0);
     let ctx = Context {
         lighting: Some(lighting),
         ..Context::default()
     };
     (img, ctx)
+}
+
+/// The methods named, with their default options.
+fn methods(names: &[&str]) -> Vec<Box<dyn Method>> {
+    names
+        .iter()
+        .map(|n| by_name(n, &Options::default()).unwrap())
+        .collect()
+}
+
+/// Times `methods` run one after another on each `fresh()` image, as a study runs them.
+fn in_turn<'a>(
+    b: &mut Bencher,
+    methods: &[Box<dyn Method>],
+    fresh: &impl Fn() -> &'a Image,
+    ctx: &Context,
+) {
+    b.iter(|| {
+        let img = fresh();
+        for m in methods {
+            black_box(m.estimate(black_box(img), ctx)).ok();
+        }
+    })
 }
 
 fn bench(c: &mut Criterion) {
@@ -71,41 +86,16 @@ fn bench(c: &mut Criterion) {
             black_box(m.estimate(black_box(fresh()), &ctx))
         })
     });
-    let four: Vec<_> = ["cob", "iwc", "cls", "ef"]
-        .iter()
-        .map(|n| by_name(n, &Options::default()).unwrap())
-        .collect();
-    group.bench_function("all four", |b| {
-        b.iter(|| {
-            let img = fresh();
-            for m in &four {
-                black_box(m.estimate(black_box(img), &ctx)).ok();
-            }
-        })
-    });
+    let four = methods(&["cob", "iwc", "cls", "ef"]);
+    group.bench_function("all four", |b| in_turn(b, &four, &fresh, &ctx));
     // The paper study's six, in its order, on the same image: one detection between them.
-    let six: Vec<_> = ["cob", "iwc", "cls-bin", "ef", "cls", "ef-trim"]
-        .iter()
-        .map(|n| by_name(n, &Options::default()).unwrap())
-        .collect();
-    group.bench_function("paper study's six", |b| {
-        b.iter(|| {
-            let img = fresh();
-            for m in &six {
-                black_box(m.estimate(black_box(img), &ctx)).ok();
-            }
-        })
-    });
+    let six = methods(&["cob", "iwc", "cls-bin", "ef", "cls", "ef-trim"]);
+    group.bench_function("paper study's six", |b| in_turn(b, &six, &fresh, &ctx));
     // The same six with the AVX2 kernels forbidden (`analysis::simd`): the ratio of the two
     // lines is their gain, measured in one process.
     let allowed = analysis::simd::set_avx2_allowed(false);
     group.bench_function("paper study's six (baseline kernels)", |b| {
-        b.iter(|| {
-            let img = fresh();
-            for m in &six {
-                black_box(m.estimate(black_box(img), &ctx)).ok();
-            }
-        })
+        in_turn(b, &six, &fresh, &ctx)
     });
     analysis::simd::set_avx2_allowed(allowed);
     group.bench_function("detect (what each method repeated before)", |b| {
