@@ -39,11 +39,8 @@ fn quick_knowledge_study_reuses_the_paper_images_and_has_every_level() {
     let paper = StudySpec::load(&paper_path).unwrap();
     let paper_out = tmp.path().join("paper");
     let opts = |out: &Path| RunOptions {
-        out_dir: out.to_owned(),
-        quick: true,
-        only: None,
         views: Some(vec![View::Y]),
-        shard: None,
+        ..common::quick(out)
     };
     let paper_opts = RunOptions {
         only: Some(common::coords("1-5-5")),

@@ -60,11 +60,9 @@ fn two_shards_of_a_run_merge_to_the_run_byte_for_byte() {
     let spec_path = spec_file(tmp.path(), "studies/paper.toml");
     let spec = StudySpec::load(&spec_path).unwrap();
     let opts = |out: PathBuf, shard: Option<Shard>| RunOptions {
-        out_dir: out,
-        quick: true,
         only: Some(only()),
-        views: None,
         shard,
+        ..common::quick(&out)
     };
     let one = tmp.path().join("one");
     let whole = run_study(&spec, &spec_path, &opts(one.clone(), None), &|_| {}).unwrap();
@@ -124,10 +122,8 @@ fn two_shards_of_a_sweep_merge_to_the_sweep_byte_for_byte() {
     let spec_path = spec_file(tmp.path(), "sweeps/phase.toml");
     let spec = StudySpec::load(&spec_path).unwrap();
     let opts = |out: PathBuf, shard: Option<Shard>| RunOptions {
-        out_dir: out,
-        quick: true,
         shard,
-        ..Default::default()
+        ..common::quick(&out)
     };
     let one = tmp.path().join("one");
     let whole = run_sweep(&spec, &spec_path, &opts(one.clone(), None), &|_| {}).unwrap();

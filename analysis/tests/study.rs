@@ -24,11 +24,8 @@ fn quick_study_is_complete_consistent_and_resumes() {
     let out = tmp.path().join("out");
     let spec = StudySpec::load(&spec_path).unwrap();
     let opts = RunOptions {
-        out_dir: out.clone(),
-        quick: true,
         only: Some(only()),
-        views: None,
-        shard: None,
+        ..common::quick(&out)
     };
 
     // A run killed mid-way: start the binary, kill it once the first renders are complete.

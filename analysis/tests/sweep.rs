@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use analysis::study::sweep::{SweepSpec, point_dir};
-use analysis::study::{RunOptions, StudySpec, run_sweep};
+use analysis::study::{StudySpec, run_sweep};
 
 mod common;
 
@@ -69,11 +69,7 @@ fn every_shipped_sweep_runs_in_its_quick_form() {
         // The paper study's cube (a detail sweep scales its `[cube.detail]`).
         assert_eq!(spec.cube, paper.cube, "{name}: not the paper study's cube");
         let sweep: &SweepSpec = spec.sweep.as_ref().unwrap();
-        let opts = RunOptions {
-            out_dir: out.clone(),
-            quick: true,
-            ..Default::default()
-        };
+        let opts = common::quick(&out);
         let o = run_sweep(&spec, &spec_path, &opts, &|_| {}).unwrap();
         assert!(o.failures.is_empty(), "{name}: {:?}", o.failures);
         let points = sweep

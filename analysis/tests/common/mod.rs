@@ -1,5 +1,6 @@
 //! Fixtures shared by the analysis crate's integration tests: the shipped specs made runnable
-//! from a temporary directory, and a study run killed once its first render is complete.
+//! from a temporary directory, the options of a quick run, and a study run killed once its
+//! first render is complete.
 //!
 //! Each test file that needs them says `mod common;`; not every file uses every helper.
 #![allow(dead_code)]
@@ -37,6 +38,16 @@ pub fn spec_text(rel: &str) -> String {
 /// The paper study's spec, runnable from `dir`.
 pub fn paper_spec(dir: &Path) -> PathBuf {
     spec_copy(dir, "studies/paper.toml")
+}
+
+/// The options of a `--quick` run into `out`, of every model and view of the spec and all its
+/// images; a test sets what it narrows with `RunOptions { only: …, ..quick(out) }`.
+pub fn quick(out: &Path) -> analysis::study::RunOptions {
+    analysis::study::RunOptions {
+        out_dir: out.to_owned(),
+        quick: true,
+        ..Default::default()
+    }
 }
 
 /// Cube coordinates `l-r-c,…`.
