@@ -2,6 +2,8 @@
 //! and EXR), on the paper spec's quick plan with its real shape models; bad arguments are
 //! clear errors.
 
+use std::path::Path;
+
 use analysis::study::{RunOptions, StudySpec, View, run_study};
 use renderer::render::{RenderOptions, render_world};
 use renderer::scene::{SceneSpec, ShapeSpec};
@@ -11,6 +13,15 @@ mod common;
 
 const ONLY: &str = "1-9-9,5-5-5";
 
+/// `study scene SPEC ARGS… --out OUT`, which must succeed.
+fn write_scenes(spec: &Path, args: &[&str], out: &Path) {
+    let mut all = vec!["scene", spec.to_str().unwrap()];
+    all.extend(args);
+    all.extend(["--out", out.to_str().unwrap()]);
+    let o = common::study(&all);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 #[test]
 fn written_scenes_render_the_study_images_byte_for_byte() {
     let tmp = tempfile::tempdir().unwrap();
@@ -19,29 +30,20 @@ fn written_scenes_render_the_study_images_byte_for_byte() {
     let out = tmp.path().join("study");
     let views = vec![View::X, View::Z];
     let opts = RunOptions {
-        out_dir: out.clone(),
-        quick: true,
         only: Some(vec![[1, 9, 9], [5, 5, 5]]),
         views: Some(views),
-        shard: None,
+        ..common::quick(&out)
     };
     let outcome = run_study(&spec, &spec_path, &opts, &|_| {}).unwrap();
     assert!(outcome.failures.is_empty(), "{:?}", outcome.failures);
     assert_eq!(outcome.images, 4);
 
     let scenes = tmp.path().join("scenes");
-    let o = common::study(&[
-        "scene",
-        spec_path.to_str().unwrap(),
-        "--quick",
-        "--only",
-        ONLY,
-        "--view",
-        "x,z",
-        "--out",
-        scenes.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    write_scenes(
+        &spec_path,
+        &["--quick", "--only", ONLY, "--view", "x,z"],
+        &scenes,
+    );
 
     let rendered = tmp.path().join("rendered");
     for name in ["1-9-9_x", "1-9-9_z", "5-5-5_x", "5-5-5_z"] {
@@ -73,17 +75,7 @@ fn written_scenes_render_the_study_images_byte_for_byte() {
     }
     // The full plan's scene is another file: the quick one's resolution and samples differ.
     let full = tmp.path().join("full");
-    let o = common::study(&[
-        "scene",
-        spec_path.to_str().unwrap(),
-        "--only",
-        "1-9-9",
-        "--view",
-        "x",
-        "--out",
-        full.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    write_scenes(&spec_path, &["--only", "1-9-9", "--view", "x"], &full);
     let quick = SceneSpec::load(&scenes.join("1-9-9_x.toml")).unwrap();
     let full = SceneSpec::load(&full.join("1-9-9_x.toml")).unwrap();
     assert_eq!(full.camera.resolution, [spec.render.resolution; 2]);
