@@ -269,23 +269,23 @@ fn errors_name_the_file() {
     let missing = dir.path().join("nothing.obj");
     let e = ShapeModel::load(&missing).unwrap_err().to_string();
     assert!(e.contains("nothing.obj"), "{e}");
+    // The error of loading the OBJ `text` written as `name`.
+    let load_error = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        ShapeModel::load(&path).unwrap_err().to_string()
+    };
     // An open mesh (a tetrahedron without one face) encloses no volume.
-    let open = dir.path().join("open.obj");
-    std::fs::write(
-        &open,
+    let e = load_error(
+        "open.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\n",
-    )
-    .unwrap();
-    let e = ShapeModel::load(&open).unwrap_err().to_string();
+    );
     assert!(e.contains("open.obj") && e.contains("not closed"), "{e}");
     // Inward-facing faces: a negative volume.
-    let inside_out = dir.path().join("inside-out.obj");
-    std::fs::write(
-        &inside_out,
+    let e = load_error(
+        "inside-out.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 4 2\nf 1 3 4\nf 2 4 3\n",
-    )
-    .unwrap();
-    let e = ShapeModel::load(&inside_out).unwrap_err().to_string();
+    );
     assert!(e.contains("inside-out.obj") && e.contains("volume"), "{e}");
     // A sidecar written before the attitude was recorded.
     let mut old = serde_json::to_value(render_sidecar()).unwrap();

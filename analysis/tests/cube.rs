@@ -132,23 +132,28 @@ fn layout_gives_the_study_coordinates() {
 #[test]
 fn bad_specs_are_rejected_with_the_key() {
     let text = std::fs::read_to_string(spec_path()).unwrap();
-    let typo = text.replace("stretch_limit", "strech_limit");
-    let e = StudySpec::parse(&typo, Path::new("typo.toml"))
-        .unwrap_err()
-        .to_string();
+    // The error of parsing the spec with `from` replaced by `to`, as the file `name`.
+    let error = |from: &str, to: &str, name: &str| {
+        StudySpec::parse(&text.replace(from, to), Path::new(name))
+            .unwrap_err()
+            .to_string()
+    };
+    let e = error("stretch_limit", "strech_limit", "typo.toml");
     assert!(e.contains("typo.toml") && e.contains("strech_limit"), "{e}");
-    let off = text.replace("to = [9, 9, 9] },  # Astraea → Mithra", "to = [9, 9, 8] },");
-    let e = StudySpec::parse(&off, Path::new("off.toml"))
-        .unwrap_err()
-        .to_string();
+    let e = error(
+        "to = [9, 9, 9] },  # Astraea → Mithra",
+        "to = [9, 9, 8] },",
+        "off.toml",
+    );
     assert!(
         e.contains("off.toml") && e.contains("not a base coordinate"),
         "{e}"
     );
-    let w = text.replace("weights = [0.75, 0.5, 0.25]", "weights = [0.75, 0.6, 0.25]");
-    let e = StudySpec::parse(&w, Path::new("w.toml"))
-        .unwrap_err()
-        .to_string();
+    let e = error(
+        "weights = [0.75, 0.5, 0.25]",
+        "weights = [0.75, 0.6, 0.25]",
+        "w.toml",
+    );
     assert!(
         e.contains("falls between coordinates") && e.contains("cube.lines"),
         "{e}"
