@@ -49,16 +49,32 @@ const INTEGERS: &[i64] = &[
 /// A TOML case from TOML seed text, or `None` when the seed does not parse.
 pub fn mutate_toml(rng: &mut Rng, text: &str) -> Option<Vec<u8>> {
     let mut value: toml::Value = toml::from_str::<toml::Table>(text).ok()?.into();
+    edit_a_few(
+        rng,
+        &mut value,
+        |v, paths| toml_paths(v, &mut Vec::new(), paths),
+        |rng, v, path| edit_toml(rng, v, path),
+    );
+    toml::to_string(&value).ok().map(String::into_bytes)
+}
+
+/// Edits `value` one to three times (`edit`), each time at a path picked afresh among those
+/// `paths_of` lists; stops early when there is none.
+fn edit_a_few<V, P: Clone>(
+    rng: &mut Rng,
+    value: &mut V,
+    paths_of: impl Fn(&V, &mut Vec<P>),
+    edit: impl Fn(&mut Rng, &mut V, &P),
+) {
     for _ in 0..1 + rng.below(3) {
         let mut paths = Vec::new();
-        toml_paths(&value, &mut Vec::new(), &mut paths);
+        paths_of(value, &mut paths);
         if paths.is_empty() {
             break;
         }
         let path = rng.pick(&paths).clone();
-        edit_toml(rng, &mut value, &path);
+        edit(rng, value, &path);
     }
-    toml::to_string(&value).ok().map(String::into_bytes)
 }
 
 fn toml_paths(v: &toml::Value, at: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
@@ -152,37 +168,39 @@ fn edit_toml(rng: &mut Rng, root: &mut toml::Value, path: &[String]) {
 /// A JSON case from JSON seed text, or `None` when the seed does not parse.
 pub fn mutate_json(rng: &mut Rng, text: &str) -> Option<Vec<u8>> {
     let mut value: serde_json::Value = serde_json::from_str(text).ok()?;
-    for _ in 0..1 + rng.below(3) {
-        let mut paths = Vec::new();
-        json_paths(&value, &mut String::new(), &mut paths);
-        if paths.is_empty() {
-            break;
-        }
-        let path = rng.pick(&paths).clone();
-        let Some(v) = value.pointer_mut(&path) else {
-            continue;
-        };
-        *v = match rng.below(5) {
-            0 => serde_json::Value::String(rng.pick(STRINGS).to_string()),
-            1 => serde_json::json!(*rng.pick(INTEGERS)),
-            2 => serde_json::Value::Null,
-            3 => serde_json::json!([]),
-            _ => {
-                let f = *rng.pick(FLOATS);
-                // JSON has no NaN or infinity: write the overflowing literal instead.
-                if f.is_finite() {
-                    serde_json::json!(f)
-                } else {
-                    serde_json::json!("1e999")
-                }
+    edit_a_few(
+        rng,
+        &mut value,
+        |v, paths| json_paths(v, &mut String::new(), paths),
+        |rng, v, path: &String| {
+            if let Some(v) = v.pointer_mut(path) {
+                *v = json_leaf(rng);
             }
-        };
-    }
+        },
+    );
     let mut text = serde_json::to_string_pretty(&value).ok()?;
     if rng.one_in(4) {
         text = text.replace("\"1e999\"", "1e999");
     }
     Some(text.into_bytes())
+}
+
+fn json_leaf(rng: &mut Rng) -> serde_json::Value {
+    match rng.below(5) {
+        0 => serde_json::Value::String(rng.pick(STRINGS).to_string()),
+        1 => serde_json::json!(*rng.pick(INTEGERS)),
+        2 => serde_json::Value::Null,
+        3 => serde_json::json!([]),
+        _ => {
+            let f = *rng.pick(FLOATS);
+            // JSON has no NaN or infinity: write the overflowing literal instead.
+            if f.is_finite() {
+                serde_json::json!(f)
+            } else {
+                serde_json::json!("1e999")
+            }
+        }
+    }
 }
 
 fn json_paths(v: &serde_json::Value, at: &mut String, out: &mut Vec<String>) {
