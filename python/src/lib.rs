@@ -172,13 +172,14 @@ struct NativeRender {
     source: Source,
 }
 
-/// A numpy view of `data` (row-major `shape`), kept alive by `owner`, read-only.
+/// A numpy view of `data`, one of `owner`'s row-major (height, width) layers, kept alive by
+/// `owner`, read-only.
 fn view2<'py, T: numpy::Element>(
     owner: &Bound<'py, NativeRender>,
     data: &[T],
-    shape: (usize, usize),
 ) -> PyResult<Bound<'py, PyArray2<T>>> {
-    let view = ArrayView2::from_shape(shape, data)
+    let this = owner.get();
+    let view = ArrayView2::from_shape((this.height, this.width), data)
         .map_err(|e| PyValueError::new_err(format!("image buffer: {e}")))?;
     // SAFETY: `data` is a buffer of the frozen `owner`, which is never mutated or moved out
     // of while the array holds a reference to `owner`.
@@ -198,18 +199,16 @@ impl NativeRender {
     /// Radiance, W/(m²·sr), `float32`, shape (height, width): a view of the render's buffer.
     #[getter]
     fn radiance<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        let this = slf.get();
-        view2(slf, &this.radiance, (this.height, this.width))
+        view2(slf, &slf.get().radiance)
     }
 
     /// Digital numbers: `uint8` for sensors of up to 8 bits, else `uint16`.
     #[getter]
     fn dn<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
         let this = slf.get();
-        let shape = (this.height, this.width);
         match (&this.dn8, &this.dn16) {
-            (Some(d), _) => Ok(view2(slf, d, shape)?.into_any()),
-            (None, Some(d)) => Ok(view2(slf, d, shape)?.into_any()),
+            (Some(d), _) => Ok(view2(slf, d)?.into_any()),
+            (None, Some(d)) => Ok(view2(slf, d)?.into_any()),
             (None, None) => Err(PyValueError::new_err("the render has no sensor image")),
         }
     }
@@ -217,21 +216,13 @@ impl NativeRender {
     /// Distance to the first hit through each pixel centre (inf on background), if asked for.
     #[getter]
     fn depth<'py>(slf: &Bound<'py, Self>) -> PyResult<Option<Bound<'py, PyArray2<f32>>>> {
-        let this = slf.get();
-        this.depth
-            .as_ref()
-            .map(|d| view2(slf, d, (this.height, this.width)))
-            .transpose()
+        slf.get().depth.as_ref().map(|d| view2(slf, d)).transpose()
     }
 
     /// Fraction of each pixel's samples that hit the body, if asked for.
     #[getter]
     fn mask<'py>(slf: &Bound<'py, Self>) -> PyResult<Option<Bound<'py, PyArray2<f32>>>> {
-        let this = slf.get();
-        this.mask
-            .as_ref()
-            .map(|d| view2(slf, d, (this.height, this.width)))
-            .transpose()
+        slf.get().mask.as_ref().map(|d| view2(slf, d)).transpose()
     }
 
     /// World shading normal at each pixel centre's hit, shape (height, width, 3), if asked for.
