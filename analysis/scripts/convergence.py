@@ -24,10 +24,9 @@ import argparse
 import json
 import pathlib
 import re
-import subprocess
 import sys
 
-from study_files import largest_difference, results_of, write_runnable
+from study_files import largest_difference, run_setting, write_runnable
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAPER = ROOT / "scenes" / "studies" / "paper.toml"
@@ -106,20 +105,9 @@ def main():
     results, seconds, spent = {}, {}, {}
     for label in args.settings.split(","):
         spec = spec_for(label, out)
-        run_dir = out / label
-        run_dir.mkdir(exist_ok=True)
-        cube = run_dir / "cube"
-        if not cube.exists():
-            (out / "cube").mkdir(exist_ok=True)
-            cube.symlink_to(out / "cube", target_is_directory=True)
         print(f"== {label}: {SETTINGS[label]}", flush=True)
-        subprocess.run(
-            [args.study, "run", str(spec), "--out", str(run_dir), "--only", args.only,
-             "--views", args.views],
-            check=True,
-        )
-        results[label] = results_of(run_dir / "results.csv")
-        sidecars = [json.loads(p.read_text()) for p in (run_dir / "renders").glob("*.json")]
+        results[label], sidecars = run_setting(args.study, spec, out / label, args.only,
+                                               args.views)
         seconds[label] = sum(s["render_seconds"] for s in sidecars) / max(len(sidecars), 1)
         spent[label] = {
             "mean_spp": sum((s.get("sampling") or {}).get("mean_spp", s["spp"]) for s in sidecars)
