@@ -122,7 +122,8 @@ impl MethodResult {
         Self::of_record(image, method, record, 0.0)
     }
 
-    fn of_record(image: &str, method: &str, record: EstimateRecord, seconds: f64) -> Self {
+    /// The record of `method` on `image` from its cells ([`EstimateRecord`]).
+    pub fn of_record(image: &str, method: &str, record: EstimateRecord, seconds: f64) -> Self {
         Self {
             image: image.to_owned(),
             method: method.to_owned(),

@@ -31,7 +31,7 @@ use analysis::methods::auto::Auto;
 use analysis::methods::cbc::{ShapeModel, ShapePrior, Substitute};
 use analysis::methods::{self, Context, DEFAULT_METHODS, Method, Options, REGISTRY};
 use analysis::overlay::write_overlay;
-use analysis::result::MethodResult;
+use analysis::result::{EstimateRecord, MethodResult};
 use analysis::selection::Selector;
 use analysis::selection::selector::cell_name;
 use analysis::sidecar::Sidecar;
@@ -415,16 +415,17 @@ fn undistorted_result(
                 MethodResult::new(name, method, &moved, ctx, truth, seconds)
             }
             None => {
-                let mut r = MethodResult::new(name, method, &Ok(e), ctx, None, seconds);
-                (r.u, r.v, r.radius_px, r.range) = (None, None, None, None);
-                r.error = Some(format!(
+                let message = format!(
                     "the estimate ({:.3}, {:.3}) does not undistort: the {} model's inverse does not converge there",
                     e.u,
                     e.v,
                     lens.distortion.name()
-                ));
-                r.error_code = Some("undistort".into());
-                r
+                );
+                let record = EstimateRecord {
+                    background: e.background,
+                    ..EstimateRecord::refused("undistort", message)
+                };
+                MethodResult::of_record(name, method, record, seconds)
             }
         },
         Err(_) => MethodResult::new(name, method, &outcome, ctx, truth, seconds),
