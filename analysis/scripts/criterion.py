@@ -72,6 +72,7 @@ SETTINGS = {
     "s4-q1_8-f6": {"spp": 4, "indirect_fraction": 0.125, "indirect_filter_px": 6},
     "s2-q1_2-f4": {"spp": 2, "indirect_fraction": 0.5, "indirect_filter_px": 4},
     "s2-q1_4-f6": {"spp": 2, "indirect_fraction": 0.25, "indirect_filter_px": 6},
+    "s4-f4-seed2": {"spp": 4, "indirect_filter_px": 4, "seed": 2},
 }
 SAMPLING_KEYS = ["spp", "indirect_fraction", "indirect_filter_px", "target",
                  "centroid_target_px", "seed"]

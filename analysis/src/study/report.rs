@@ -38,7 +38,8 @@ enum Block {
 }
 
 /// The samples a plan spends, as the report states them: a fixed count, or adaptive sampling's
-/// target under its ceiling.
+/// target under its ceiling; the bounces; and the named options that change how the samples
+/// are spent (interreflection from a share of them, filtered).
 fn sampling_line(plan: &RenderPlan) -> String {
     let samples = match (plan.target, plan.centroid_target_px) {
         (None, None) => format!("{} samples per pixel", plan.spp),
@@ -64,7 +65,24 @@ fn sampling_line(plan: &RenderPlan) -> String {
         }
         (_, BounceSampling::Brdf) => ", bounces drawn from the BRDF".into(),
     };
-    format!("{samples}, {} lit path vertices{bounces}", plan.max_bounces)
+    let mut options = Vec::new();
+    if plan.indirect_fraction < 1.0 {
+        options.push(format!(
+            "interreflection from {} of the samples",
+            plan.indirect_fraction
+        ));
+    }
+    if plan.indirect_filter_px > 0 {
+        options.push(format!(
+            "interreflection filtered over {} px",
+            plan.indirect_filter_px
+        ));
+    }
+    let options: String = options.iter().map(|o| format!(", {o}")).collect();
+    format!(
+        "{samples}, {} lit path vertices{bounces}{options}",
+        plan.max_bounces
+    )
 }
 
 fn px3(x: Option<f64>) -> String {
@@ -1115,4 +1133,34 @@ pub fn write(out: &Path, res: &StudyResults, figures: &[PathBuf]) -> Result<()> 
         &out.join("report.html"),
         &html(&doc, &format!("shapecube study {}", res.spec.study.name)),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(keys: &str) -> RenderPlan {
+        toml::from_str(&format!(
+            "brdf = {{ model = \"lambert\", albedo = 0.3 }}\nmax_bounces = 3\n{keys}"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn the_sampling_line_names_the_options_that_change_how_samples_are_spent() {
+        let horizon = "first bounces drawn from the BRDF and toward each facet's horizon";
+        assert_eq!(
+            sampling_line(&plan("spp = 64")),
+            format!("64 samples per pixel, 3 lit path vertices, {horizon}")
+        );
+        assert_eq!(
+            sampling_line(&plan(
+                "spp = 8\nindirect_fraction = 0.5\nindirect_filter_px = 4"
+            )),
+            format!(
+                "8 samples per pixel, 3 lit path vertices, {horizon}, interreflection from 0.5 \
+                 of the samples, interreflection filtered over 4 px"
+            )
+        );
+    }
 }
