@@ -76,6 +76,9 @@ pub struct BestOn {
     pub method: String,
     /// The models it is best on.
     pub models: Vec<Coord>,
+    /// The methods whose mean CEE the report shows beside each model's best, as (label,
+    /// method).
+    pub beside: Vec<(String, String)>,
 }
 
 /// See [`PaperFindings::layer_trend`].

@@ -263,14 +263,22 @@ fn best_on(res: &StudyResults, stats: &[MethodStats], claim: &BestOn) -> Vec<Str
     let text: Vec<String> = cells
         .iter()
         .map(|f| {
+            let beside: String = claim
+                .beside
+                .iter()
+                .map(|(label, method)| {
+                    format!(
+                        ", {label} {} px",
+                        px(f.means.get(method).copied().flatten())
+                    )
+                })
+                .collect();
             format!(
-                "{} {}: best {} ({} px), IWC {} px, CoB {} px",
+                "{} {}: best {} ({} px){beside}",
                 f.name,
                 coords(f.coords),
                 f.best.as_deref().unwrap_or("–"),
                 px(f.best_cee_px),
-                px(f.means.get("iwc").copied().flatten()),
-                px(f.means.get("cob").copied().flatten()),
             )
         })
         .collect();
