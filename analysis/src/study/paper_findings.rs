@@ -157,6 +157,7 @@ mod tests {
         for m in methods
             .into_iter()
             .chain(f.maximum_on.iter().map(|m| &m.method))
+            .chain(f.best_on.beside.iter().map(|(_, m)| m))
         {
             assert!(crate::methods::entry(m).is_some(), "{m} is not a method");
         }
