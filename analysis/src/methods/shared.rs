@@ -54,9 +54,9 @@ impl Facts {
             && self
                 .image
                 .data
-                .iter()
-                .zip(&image.data)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+                .chunks(256)
+                .zip(image.data.chunks(256))
+                .all(|(a, b)| same_bits(a, b))
     }
 
     /// The image these facts are of.
@@ -94,6 +94,16 @@ impl Facts {
         self.memo.borrow_mut().push((key, value.clone()));
         value
     }
+}
+
+/// Whether the equally long slices `a` and `b` hold the same bits: every pair compared,
+/// without stopping at the first difference, so that the loop vectorises ([`Facts::holds`]
+/// stops at the first differing block of 256).
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.iter()
+        .zip(b)
+        .fold(0u32, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
+        == 0
 }
 
 thread_local! {
@@ -149,6 +159,22 @@ mod tests {
         assert_eq!(fc.detection().err(), Some(Refusal::Blank));
         assert!(Rc::ptr_eq(&facts(&a), &fa));
         assert!(!Rc::ptr_eq(&facts(&b), &fb));
+    }
+
+    #[test]
+    fn same_bits_is_bitwise_equality() {
+        let a: Vec<f32> = (0..300).map(|k| k as f32 * 0.37).collect();
+        assert!(same_bits(&a, &a.clone()));
+        for (k, other) in [(0, -0.0f32), (299, f32::NAN), (150, a[150] + 1e-5)] {
+            let mut b = a.clone();
+            b[k] = other;
+            assert!(!same_bits(&a, &b), "{k}");
+        }
+        // 0 and −0 are equal numbers but other bits: a different image.
+        let mut z = Image::zeros(16, 20);
+        let fz = facts(&z);
+        z.data[300] = -0.0;
+        assert!(!Rc::ptr_eq(&facts(&z), &fz));
     }
 
     #[test]

@@ -34,6 +34,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::Refusal;
 use crate::image_io::Image;
+use crate::methods::shared::{self, MemoKey};
 use crate::segment::{body_mask, detect};
 
 /// Rays along which the contour is followed from the silhouette's centroid.
@@ -73,7 +74,22 @@ pub struct ShapeFeatures {
 impl ShapeFeatures {
     /// The features of `image`, or the refusal of its body's detection (blank, touching the
     /// border, ...), or [`Refusal::TooSmall`] for a body of fewer than 16 pixels.
+    ///
+    /// The detection and body mask are the image's shared ones ([`crate::methods::shared`]),
+    /// which the methods run on it before (CoB, IWC, ...) have already derived, and the
+    /// features themselves are kept with them: `auto` and `auto-all` on one image measure
+    /// them once. The same values as [`ShapeFeatures::of_fresh`].
     pub fn of(image: &Image) -> Result<ShapeFeatures, Refusal> {
+        let facts = shared::facts(image);
+        let key = MemoKey {
+            what: "shape features",
+            params: Vec::new(),
+        };
+        *facts.memo(key, || features_of_mask(facts.image(), facts.body_mask()?))
+    }
+
+    /// [`ShapeFeatures::of`] computed afresh, with the image's own detection and body mask.
+    pub fn of_fresh(image: &Image) -> Result<ShapeFeatures, Refusal> {
         let detection = detect(image)?;
         features_of_mask(image, &body_mask(image, &detection))
     }
@@ -95,12 +111,15 @@ impl ShapeFeatures {
 /// The features of the body whose pixels `mask` marks in `image`.
 fn features_of_mask(image: &Image, mask: &[bool]) -> Result<ShapeFeatures, Refusal> {
     let (w, h) = (image.width, image.height);
+    // Every sum below runs over the mask's pixels in row-major order; only the columns from
+    // each row's first to its last mask pixel are visited (the others add nothing).
+    let spans = row_spans(mask, w, h);
     let mut area = 0.0f64;
     let (mut sx, mut sy) = (0.0f64, 0.0f64);
     let (mut flux, mut fx, mut fy, mut f2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for y in 0..h {
+    for (y, &(first, end)) in spans.iter().enumerate() {
         let row = image.row(y);
-        for x in 0..w {
+        for x in first..end {
             if mask[y * w + x] {
                 let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
                 let value = f64::from(row[x]);
@@ -119,8 +138,8 @@ fn features_of_mask(image: &Image, mask: &[bool]) -> Result<ShapeFeatures, Refus
     }
     let centre = (sx / area, sy / area);
     let (mut m20, mut m02, mut m11) = (0.0f64, 0.0f64, 0.0f64);
-    for y in 0..h {
-        for x in 0..w {
+    for (y, &(first, end)) in spans.iter().enumerate() {
+        for x in first..end {
             if mask[y * w + x] {
                 let dx = x as f64 + 0.5 - centre.0;
                 let dy = y as f64 + 0.5 - centre.1;
@@ -137,7 +156,7 @@ fn features_of_mask(image: &Image, mask: &[bool]) -> Result<ShapeFeatures, Refus
     let major_angle = 0.5 * (2.0 * m11).atan2(m20 - m02);
     let (a, b) = (2.0 * l1.sqrt(), 2.0 * l2.sqrt());
 
-    let radii = contour(mask, w, h, centre);
+    let radii = contour(mask, w, h, &spans, centre);
     let r_max = radii.iter().copied().fold(0.0, f64::max);
     let ellipse_radius = |theta: f64| {
         let t = theta - major_angle;
@@ -156,7 +175,7 @@ fn features_of_mask(image: &Image, mask: &[bool]) -> Result<ShapeFeatures, Refus
     let cob = (fx / flux, fy / flux);
     Ok(ShapeFeatures {
         elongation: (l1 / l2).sqrt(),
-        solidity: area / hull_area(mask, w, h),
+        solidity: area / hull_area(&spans),
         fill: area / (std::f64::consts::PI * r_max * r_max),
         limb_roughness: rms / (a * b).sqrt(),
         curvature_energy: curvature_energy(&radii),
@@ -164,6 +183,32 @@ fn features_of_mask(image: &Image, mask: &[bool]) -> Result<ShapeFeatures, Refus
         light_offset: (cob.0 - centre.0).hypot(cob.1 - centre.1)
             / (area / std::f64::consts::PI).sqrt(),
     })
+}
+
+/// Per row of the `w × h` mask, the columns `first..last` from its first to just past its last
+/// marked pixel (`(0, 0)` for a row without one).
+fn row_spans(mask: &[bool], w: usize, h: usize) -> Vec<(usize, usize)> {
+    (0..h)
+        .map(|y| {
+            let row = &mask[y * w..(y + 1) * w];
+            match (row.iter().position(|&m| m), row.iter().rposition(|&m| m)) {
+                (Some(first), Some(last)) => (first, last + 1),
+                _ => (0, 0),
+            }
+        })
+        .collect()
+}
+
+/// The columns `x0..x1` and rows `y0..y1` of the box holding every marked pixel of the mask
+/// whose [`row_spans`] are `spans` (empty: `x0 ≥ x1`).
+fn mask_box(spans: &[(usize, usize)]) -> (f64, f64, f64, f64) {
+    let rows: Vec<usize> = (0..spans.len()).filter(|&y| spans[y].1 > 0).collect();
+    let (Some(&y0), Some(&y1)) = (rows.first(), rows.last()) else {
+        return (0.0, 0.0, 0.0, 0.0);
+    };
+    let x0 = rows.iter().map(|&y| spans[y].0).min().unwrap_or(0);
+    let x1 = rows.iter().map(|&y| spans[y].1).max().unwrap_or(0);
+    (x0 as f64, x1 as f64, y0 as f64, y1 as f64 + 1.0)
 }
 
 /// The mask at a point, interpolated bilinearly between pixel centres (0 outside the image).
@@ -185,16 +230,53 @@ fn mask_at(mask: &[bool], w: usize, h: usize, x: f64, y: f64) -> f64 {
 /// The contour's radius from `centre` along each of [`CONTOUR_RAYS`] rays (angle `2πk/N` from
 /// image `+u` toward `+v`): where the interpolated mask last crosses ½, marching inward from
 /// outside the image in quarter-pixel steps and refining the crossing linearly.
-fn contour(mask: &[bool], w: usize, h: usize, centre: (f64, f64)) -> Vec<f64> {
+fn contour(
+    mask: &[bool],
+    w: usize,
+    h: usize,
+    spans: &[(usize, usize)],
+    centre: (f64, f64),
+) -> Vec<f64> {
+    // The box of the marked pixels grown by 2 px. A point beyond it along an axis, by however
+    // little, has the columns (or rows) `⌊x − ½⌋` and the next it interpolates all outside the
+    // box, so all four of its pixels are unmarked and the mask there is exactly 0 (its weights
+    // are never negative): the march steps through without reading it. The centroid lies
+    // inside the box, so each ray leaves the grown box once, at `clear`.
+    let (bx0, bx1, by0, by1) = mask_box(spans);
+    let exit = |c: f64, d: f64, lo: f64, hi: f64| {
+        if d > 0.0 {
+            (hi - c) / d
+        } else if d < 0.0 {
+            (lo - c) / d
+        } else {
+            f64::INFINITY
+        }
+    };
     let far = (w as f64).hypot(h as f64);
     let step = 0.25;
     (0..CONTOUR_RAYS)
         .map(|k| {
             let theta = std::f64::consts::TAU * k as f64 / CONTOUR_RAYS as f64;
             let (dx, dy) = (theta.cos(), theta.sin());
-            let value = |r: f64| mask_at(mask, w, h, centre.0 + r * dx, centre.1 + r * dy) - 0.5;
+            let clear = exit(centre.0, dx, bx0 - 2.0, bx1 + 2.0).min(exit(
+                centre.1,
+                dy,
+                by0 - 2.0,
+                by1 + 2.0,
+            ));
+            let value = |r: f64| {
+                if r > clear {
+                    return -0.5;
+                }
+                mask_at(mask, w, h, centre.0 + r * dx, centre.1 + r * dy) - 0.5
+            };
             let mut r = far;
             let mut outside = value(r);
+            // The steps beyond `clear`, where `value` is −½, taken without evaluating it.
+            while r > 0.0 && r - step > clear {
+                outside = -0.5;
+                r -= step;
+            }
             while r > 0.0 {
                 let inner = r - step;
                 let v = value(inner);
@@ -257,17 +339,15 @@ fn curvature_energy(radii: &[f64]) -> f64 {
     perimeter * energy / (4.0 * std::f64::consts::PI.powi(2))
 }
 
-/// Area of the convex hull of the pixel squares `mask` marks: Andrew's monotone chain over the
+/// Area of the convex hull of the pixel squares of a mask (its [`row_spans`]): Andrew's monotone chain over the
 /// outer corners of each row's first and last pixel, then the shoelace formula.
-fn hull_area(mask: &[bool], w: usize, h: usize) -> f64 {
+fn hull_area(spans: &[(usize, usize)]) -> f64 {
     let mut points: Vec<(f64, f64)> = Vec::new();
-    for y in 0..h {
-        let row = &mask[y * w..(y + 1) * w];
-        let (Some(first), Some(last)) = (row.iter().position(|&m| m), row.iter().rposition(|&m| m))
-        else {
+    for (y, &(first, end)) in spans.iter().enumerate() {
+        if end == 0 {
             continue;
-        };
-        let (x0, x1, y0, y1) = (first as f64, last as f64 + 1.0, y as f64, y as f64 + 1.0);
+        }
+        let (x0, x1, y0, y1) = (first as f64, end as f64, y as f64, y as f64 + 1.0);
         points.extend([(x0, y0), (x0, y1), (x1, y0), (x1, y1)]);
     }
     points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
@@ -402,5 +482,33 @@ mod tests {
         );
         let speck = silhouette(64, 64, |x, y| (x - 32.0).hypot(y - 32.0) < 1.5);
         assert_eq!(ShapeFeatures::of(&speck), Err(Refusal::TooSmall));
+    }
+
+    /// The features through the image's shared facts are the fresh ones, bit for bit, whether
+    /// a method derived the detection first or not, and asked again they are not recomputed.
+    #[test]
+    fn shared_features_are_the_fresh_ones() {
+        let lit = lambert_sphere(160, 150, 70.3, 81.6, 45.0, &Lighting::new(40.0, 20.0), 4);
+        let lobed = silhouette(200, 200, |x, y| {
+            let (dx, dy) = (x - 97.0, y - 103.0);
+            dx.hypot(dy) < 60.0 * (1.0 + 0.2 * (3.0 * dy.atan2(dx)).cos())
+        });
+        for (k, img) in [lit, lobed].iter().enumerate() {
+            let fresh = ShapeFeatures::of_fresh(img).unwrap();
+            if k == 0 {
+                // A method has already derived the body mask of this image.
+                shared::facts(img).body_mask().unwrap();
+            }
+            let shared_once = ShapeFeatures::of(img).unwrap();
+            let again = ShapeFeatures::of(&img.clone()).unwrap();
+            for f in [shared_once, again] {
+                let bits = |g: ShapeFeatures| g.values().map(f64::to_bits);
+                assert_eq!(bits(f), bits(fresh), "{f:?} {fresh:?}");
+            }
+        }
+        assert_eq!(
+            ShapeFeatures::of(&Image::zeros(32, 32)),
+            ShapeFeatures::of_fresh(&Image::zeros(32, 32))
+        );
     }
 }
