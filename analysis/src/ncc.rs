@@ -399,16 +399,17 @@ impl RunTemplate {
         let (_, part_sq) = sums(&part.data, mean);
         let outside = (width * height - part.data.len()) as f64;
         let sum_sq = part_sq + outside * mean * mean;
-        let binary = part.data.iter().all(|&x| x == 0.0 || x == 1.0);
+        let binary = part
+            .data
+            .chunks(BLOCK)
+            .all(|b| b.iter().fold(true, |acc, &x| acc & (x == 0.0 || x == 1.0)));
         let mut runs = Vec::new();
         let w = part.width;
         for j in 0..part.height {
             let row = part.row(j);
             let mut i = 0;
-            while let Some(p) = row[i..].iter().position(|&x| x != 0.0) {
-                let i0 = i + p;
-                let len = row[i0..].iter().position(|&x| x == 0.0).unwrap_or(w - i0);
-                i = i0 + len;
+            while let Some(i0) = find_from(row, i, false) {
+                i = find_from(row, i0, true).unwrap_or(w);
                 runs.push((j + offset.1, i0 + offset.0, i + offset.0, j * w + i0));
             }
         }
@@ -444,6 +445,27 @@ impl RunTemplate {
         let k = (self.width * self.height) as f64;
         score(sum - self.mean * s1, s2 - s1 * s1 / k, s2, self.norm)
     }
+}
+
+/// Pixels a block of [`find_from`] and of [`RunTemplate::from_part`]'s binary test holds.
+const BLOCK: usize = 16;
+
+/// The first index `i ≥ from` of `row` whose pixel is 0 (`zero`) or is not (`!zero`, NaN
+/// among them), the same as `position` from `from`: whole blocks of [`BLOCK`] pixels are
+/// tested without a branch per pixel (so that they vectorise) until one holds it.
+fn find_from(row: &[f32], from: usize, zero: bool) -> Option<usize> {
+    let mut i = from;
+    while i + BLOCK <= row.len()
+        && !row[i..i + BLOCK]
+            .iter()
+            .fold(false, |acc, &x| acc | ((x == 0.0) == zero))
+    {
+        i += BLOCK;
+    }
+    row[i..]
+        .iter()
+        .position(|&x| (x == 0.0) == zero)
+        .map(|p| i + p)
 }
 
 /// `(Σ x, Σ (x − centre)²)` over `values` in `f64`, with four independent accumulators (so that
@@ -834,6 +856,27 @@ mod tests {
                 (b.0.to_bits(), b.1.to_bits()),
                 "{n}"
             );
+        }
+    }
+
+    /// The block scan finds what a scan pixel by pixel finds, wherever the zeros are.
+    #[test]
+    fn find_from_is_position() {
+        let mut row = vec![0.0f32; 70];
+        for (k, x) in row.iter_mut().enumerate() {
+            if (k / 7) % 3 != 0 || k == 40 || k == 69 {
+                *x = if k == 50 { f32::NAN } else { 0.25 + k as f32 };
+            }
+        }
+        row[20] = -0.0;
+        for zero in [false, true] {
+            for from in 0..=row.len() {
+                let want = row[from..]
+                    .iter()
+                    .position(|&x| (x == 0.0) == zero)
+                    .map(|p| from + p);
+                assert_eq!(find_from(&row, from, zero), want, "{from} {zero}");
+            }
         }
     }
 
