@@ -341,6 +341,9 @@ fn analyse(
         })
     });
     let ctx: Context = ctx;
+    // The estimates (and seconds) of the methods run so far on this image: a selection method
+    // whose choice is among them takes that estimate rather than running the method again.
+    let mut done: Vec<(&'static str, EstimateOutcome, f64)> = Vec::new();
     let results: Vec<MethodResult> = methods
         .iter()
         .map(|m| {
@@ -355,13 +358,27 @@ fn analyse(
                 return MethodResult::failed(&name, m.name(), e);
             }
             let start = Instant::now();
-            // A selection method's choice comes with its estimate (the features once).
+            // A selection method's choice comes with its estimate (the features once); its
+            // seconds are its own and the chosen method's, as in a study.
+            let mut reused = 0.0;
             let (choice, outcome) = if selecting {
-                Auto::choose_and_estimate(&image, &ctx)
+                Auto::choose_and_estimate_with(&image, &ctx, |chosen| {
+                    // The selection runs its method with the default options: the estimates
+                    // made with a given background (`--background`) are not its.
+                    if args.background.is_some() {
+                        return None;
+                    }
+                    let (_, outcome, seconds) = done.iter().find(|d| d.0 == chosen)?;
+                    reused = *seconds;
+                    Some(*outcome)
+                })
             } else {
                 (None, m.estimate(&image, &ctx))
             };
-            let seconds = start.elapsed().as_secs_f64();
+            let seconds = start.elapsed().as_secs_f64() + reused;
+            if !selecting {
+                done.push((m.name(), outcome, seconds));
+            }
             let mut result = if args.undistort {
                 undistorted_result(&name, m.name(), outcome, &ctx, &sidecar, seconds)
             } else {
@@ -389,6 +406,9 @@ fn analyse(
         unreadable: geometry_error.map(|e| e.to_string()),
     }
 }
+
+/// A method's estimate for one image, or why there is none.
+type EstimateOutcome = std::result::Result<methods::Estimate, analysis::Refusal>;
 
 /// How `--undistort`'s output names its frame.
 const UNDISTORTED_FRAME: &str = "undistorted";

@@ -29,20 +29,37 @@ impl Auto {
         image: &Image,
         ctx: &Context,
     ) -> (Option<Choice>, Result<Estimate, Refusal>) {
-        // The image's own refusals (blank, NaN pixels, touching the border) come first.
-        let features = match ShapeFeatures::of(image) {
-            Ok(f) => f,
+        Self::choose_and_estimate_with(image, ctx, |_| None)
+    }
+
+    /// [`Auto::choose_and_estimate`], taking the chosen method's estimate from `known(name)`
+    /// where the caller has it already (the same method run on the same image in the same
+    /// context gives the same estimate), and running the method only where it returns `None`.
+    pub fn choose_and_estimate_with(
+        image: &Image,
+        ctx: &Context,
+        known: impl FnOnce(&str) -> Option<Result<Estimate, Refusal>>,
+    ) -> (Option<Choice>, Result<Estimate, Refusal>) {
+        let choice = match Self::choose(image, ctx) {
+            Ok(c) => c,
             Err(r) => return (None, Err(r)),
         };
-        let Some(selector) = ctx.selector.as_ref() else {
-            return (None, Err(Refusal::NoSelector));
-        };
-        let choice = selector.choose(&features);
-        // A loaded selector names only methods of the registry (checked when it is read).
-        let estimate = by_name(&choice.method, &super::Options::default())
-            .map_err(|_| Refusal::NoSelector)
-            .and_then(|method| method.estimate(image, ctx));
+        let estimate = known(&choice.method).unwrap_or_else(|| {
+            // A loaded selector names only methods of the registry (checked when it is read).
+            by_name(&choice.method, &super::Options::default())
+                .map_err(|_| Refusal::NoSelector)
+                .and_then(|method| method.estimate(image, ctx))
+        });
         (Some(choice), estimate)
+    }
+
+    /// The choice the context's selector makes for `image` from its shape features, or the
+    /// image's refusal (blank, NaN pixels, touching the border), or [`Refusal::NoSelector`].
+    pub fn choose(image: &Image, ctx: &Context) -> Result<Choice, Refusal> {
+        // The image's own refusals (blank, NaN pixels, touching the border) come first.
+        let features = ShapeFeatures::of(image)?;
+        let selector = ctx.selector.as_ref().ok_or(Refusal::NoSelector)?;
+        Ok(selector.choose(&features))
     }
 }
 
