@@ -2,7 +2,8 @@
 //!
 //! The study and `analyze` run every method on an image in turn, on one thread. Each method
 //! used to repeat the detection ([`detect`]: about 0.1 G instructions on a 1024² frame), CoB,
-//! IWC and the phase-corrected forms the body mask, `ef` and `ef-trim` the limb points. Each
+//! IWC and the phase-corrected forms the body mask, `ef` and `ef-trim` the limb points, `auto`
+//! and `auto-all` the shape features ([`crate::selection::ShapeFeatures::of`]). Each
 //! thread now keeps the facts of the last [`KEPT`] images it saw ([`facts`]): a method asking
 //! about an image equal to one of them, pixel for pixel (compared in full, bit for bit), gets
 //! the answers derived before, which are the answers it would compute afresh; any other image
