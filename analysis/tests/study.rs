@@ -190,7 +190,8 @@ fn bad_arguments_are_clear_errors() {
 /// `auto` and `auto-all`: every row is the chosen method's on that image, bit for bit; the cell
 /// predicted is never a model sharing a base with the image's (every model here is a base, so
 /// never its own); the saved selectors load, and `analyze --selector` makes the same choice as
-/// the selector does and gives the chosen method's estimate.
+/// the selector does and gives the chosen method's estimate, run afresh or taken from the
+/// method run before it.
 fn selection_is_the_chosen_methods_and_reloads(
     out: &std::path::Path,
     rows: &[analysis::study::table::Row],
@@ -281,6 +282,33 @@ fn selection_is_the_chosen_methods_and_reloads(
     assert_eq!(
         (&auto["u"], &auto["v"], &auto["cee_px"]),
         (&theirs["u"], &theirs["v"], &theirs["cee_px"])
+    );
+    // After the chosen method has run, `auto` takes its estimate rather than running it again:
+    // the same numbers as the method run afresh above.
+    let output = Command::new(analyze)
+        .arg(&image)
+        .args([
+            "--methods",
+            "cob,iwc,cls-bin,ef,auto",
+            "--json",
+            "--selector",
+        ])
+        .arg(out.join("selector.json"))
+        .output()
+        .unwrap();
+    assert!(output.status.success());
+    let after: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let reused = after.as_array().unwrap().last().unwrap();
+    assert_eq!(reused["method"], "auto");
+    assert_eq!(reused["chosen_method"], expected.method.as_str());
+    assert_eq!(
+        (
+            &reused["u"],
+            &reused["v"],
+            &reused["radius_px"],
+            &reused["cee_px"]
+        ),
+        (&auto["u"], &auto["v"], &auto["radius_px"], &auto["cee_px"])
     );
 
     // Without a selector `auto` declines, as CbC does without a shape model.
