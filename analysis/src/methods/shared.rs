@@ -2,7 +2,8 @@
 //!
 //! The study and `analyze` run every method on an image in turn, on one thread. Each method
 //! used to repeat the detection ([`detect`]: about 0.1 G instructions on a 1024² frame), CoB,
-//! IWC and the phase-corrected forms the body mask, `ef` and `ef-trim` the limb points. Each
+//! IWC and the phase-corrected forms the body mask, `ef` and `ef-trim` the limb points, `auto`
+//! and `auto-all` the shape features ([`crate::selection::ShapeFeatures::of`]). Each
 //! thread now keeps the facts of the last [`KEPT`] images it saw ([`facts`]): a method asking
 //! about an image equal to one of them, pixel for pixel (compared in full, bit for bit), gets
 //! the answers derived before, which are the answers it would compute afresh; any other image
@@ -54,9 +55,9 @@ impl Facts {
             && self
                 .image
                 .data
-                .iter()
-                .zip(&image.data)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+                .chunks(256)
+                .zip(image.data.chunks(256))
+                .all(|(a, b)| same_bits(a, b))
     }
 
     /// The image these facts are of.
@@ -94,6 +95,16 @@ impl Facts {
         self.memo.borrow_mut().push((key, value.clone()));
         value
     }
+}
+
+/// Whether the equally long slices `a` and `b` hold the same bits: every pair compared,
+/// without stopping at the first difference, so that the loop vectorises ([`Facts::holds`]
+/// stops at the first differing block of 256).
+fn same_bits(a: &[f32], b: &[f32]) -> bool {
+    a.iter()
+        .zip(b)
+        .fold(0u32, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
+        == 0
 }
 
 thread_local! {
@@ -149,6 +160,22 @@ mod tests {
         assert_eq!(fc.detection().err(), Some(Refusal::Blank));
         assert!(Rc::ptr_eq(&facts(&a), &fa));
         assert!(!Rc::ptr_eq(&facts(&b), &fb));
+    }
+
+    #[test]
+    fn same_bits_is_bitwise_equality() {
+        let a: Vec<f32> = (0..300).map(|k| k as f32 * 0.37).collect();
+        assert!(same_bits(&a, &a.clone()));
+        for (k, other) in [(0, -0.0f32), (299, f32::NAN), (150, a[150] + 1e-5)] {
+            let mut b = a.clone();
+            b[k] = other;
+            assert!(!same_bits(&a, &b), "{k}");
+        }
+        // 0 and −0 are equal numbers but other bits: a different image.
+        let mut z = Image::zeros(16, 20);
+        let fz = facts(&z);
+        z.data[300] = -0.0;
+        assert!(!Rc::ptr_eq(&facts(&z), &fz));
     }
 
     #[test]
