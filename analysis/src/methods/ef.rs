@@ -738,104 +738,11 @@ mod tests {
         }
     }
 
-    /// [`limb_edge`] as it was before its normal equations were summed over the upper triangle.
-    #[allow(clippy::needless_range_loop)]
-    fn limb_edge_reference(m: &[f64; PROFILE], slant: f64) -> Option<f64> {
-        // Pixel means over [s−1, s] of the step, the root and the ramp (arguments are the distance
-        // from the pixel's inner side to the edge), and their antiderivatives for the slanted case.
-        // Powers s^{k/2} of the positive part, by one square root.
-        let half_powers = |s: f64| -> [f64; 6] {
-            if s <= 0.0 {
-                return [0.0; 6];
-            }
-            let r = s.sqrt();
-            [r, s, s * r, s * s, s * s * r, s * s * s]
-        };
-        let t = slant.abs().min(1.5);
-        // The basis functions of pixel `j` at edge `e`, from the half powers at `e − k` (`k` from 0
-        // to PROFILE; pixel `j` spans the distances `e − j − 1 … e − j`), each computed once.
-        let basis_all = |e: f64| -> [[f64; 3]; PROFILE] {
-            let mut out = [[0.0; 3]; PROFILE];
-            if t < 1e-6 {
-                let hp: [[f64; 6]; PROFILE + 1] =
-                    std::array::from_fn(|k| half_powers(e - k as f64));
-                for (j, g) in out.iter_mut().enumerate() {
-                    let s = e - j as f64;
-                    *g = [
-                        s.clamp(0.0, 1.0),
-                        (2.0 / 3.0) * (hp[j][2] - hp[j + 1][2]),
-                        0.5 * (hp[j][3] - hp[j + 1][3]),
-                    ];
-                }
-            } else {
-                let lo: [[f64; 6]; PROFILE + 1] =
-                    std::array::from_fn(|k| half_powers(e - k as f64 - 0.5 * t));
-                let hi: [[f64; 6]; PROFILE + 1] =
-                    std::array::from_fn(|k| half_powers(e - k as f64 + 0.5 * t));
-                let integrals = |a: &[f64; 6], b: &[f64; 6]| -> [f64; 3] {
-                    [
-                        0.5 * (a[3] - b[3]),
-                        (4.0 / 15.0) * (a[4] - b[4]),
-                        (a[5] - b[5]) / 6.0,
-                    ]
-                };
-                for (j, g) in out.iter_mut().enumerate() {
-                    let (l, h) = (integrals(&lo[j], &lo[j + 1]), integrals(&hi[j], &hi[j + 1]));
-                    *g = [(h[0] - l[0]) / t, (h[1] - l[1]) / t, (h[2] - l[2]) / t];
-                }
-            }
-            out
-        };
-        let misfit = |e: f64| -> f64 {
-            let mut ata = [[0.0; 3]; 3];
-            let mut atm = [0.0; 3];
-            let mut mm = 0.0;
-            for (&v, g) in m.iter().zip(basis_all(e)) {
-                for r in 0..3 {
-                    for c in 0..3 {
-                        ata[r][c] += g[r] * g[c];
-                    }
-                    atm[r] += g[r] * v;
-                }
-                mm += v * v;
-            }
-            let coef = solve_spd(ata, atm);
-            mm - (0..3).map(|r| coef[r] * atm[r]).sum::<f64>()
-        };
-        let steps = 24;
-        let (lo, hi) = ((PROFILE - 3) as f64, PROFILE as f64);
-        let grid: Vec<f64> = (0..=steps)
-            .map(|k| misfit(lo + (hi - lo) * k as f64 / steps as f64))
-            .collect();
-        let k = (0..=steps).min_by(|&a, &b| grid[a].total_cmp(&grid[b]))?;
-        let dx = (hi - lo) / steps as f64;
-        // Golden-section refinement inside the neighbouring grid cells.
-        let (mut a, mut b) = (
-            lo + dx * (k.max(1) - 1) as f64,
-            lo + dx * (k + 1).min(steps) as f64,
-        );
-        let g = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-        let (mut f1, mut f2) = (misfit(x1), misfit(x2));
-        for _ in 0..24 {
-            if f1 <= f2 {
-                (b, x2, f2) = (x2, x1, f1);
-                x1 = b - g * (b - a);
-                f1 = misfit(x1);
-            } else {
-                (a, x1, f1) = (x1, x2, f2);
-                x2 = a + g * (b - a);
-                f2 = misfit(x2);
-            }
-        }
-        let e = 0.5 * (a + b);
-        e.is_finite().then_some(e)
-    }
-
-    /// The misfit summed over the upper triangle of its normal equations gives the original's
-    /// edges bit for bit, slanted or not, on smooth-limb profiles with noise and on random ones.
+    /// The edges of 3000 seeded profiles (smooth limbs with noise and random ones, slanted or
+    /// not), hashed bit for bit: the value the fit gave before its normal equations were summed
+    /// over the upper triangle, so that a change to the fit that moves any edge by one bit shows.
     #[test]
-    fn limb_edge_is_the_reference_bit_for_bit() {
+    fn limb_edges_keep_their_bits() {
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut uniform = move || {
             state ^= state << 13;
@@ -843,7 +750,7 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        let mut cases = 0;
+        let (mut cases, mut hash) = (0, 0u64);
         for n in 0..3000 {
             let m: [f64; PROFILE] = if n % 3 == 0 {
                 std::array::from_fn(|_| 200.0 * uniform() - 20.0)
@@ -858,14 +765,11 @@ mod tests {
                 2 => 3.0 * uniform() - 1.5,
                 _ => 2.5 * uniform(),
             };
-            let (got, want) = (limb_edge(&m, slant), limb_edge_reference(&m, slant));
-            assert_eq!(
-                got.map(f64::to_bits),
-                want.map(f64::to_bits),
-                "{m:?} {slant}"
-            );
+            let got = limb_edge(&m, slant);
+            hash = renderer::sampling::splitmix64_step(hash ^ got.map_or(u64::MAX, f64::to_bits));
             cases += usize::from(got.is_some());
         }
         assert!(cases > 2900, "{cases}");
+        assert_eq!(hash, 0xa6ef_802b_682c_25b1, "{hash:#018x}");
     }
 }
