@@ -85,13 +85,17 @@ MEAN_BOUND = 0.05
 def spec_for(label, out, exposure):
     """The paper spec with `label`'s sampling keys (the others removed) and `exposure`."""
     text = PAPER.read_text()
+    # Only the `[render]` table's keys: `[cube]` has a seed of its own.
+    start = text.index("\n[render]\n")
+    end = text.index("\n[", start + 1)
+    render = text[start:end]
     for key in SAMPLING_KEYS + ["exposure"]:
-        text = re.sub(rf"^{key} = .*\n", "", text, flags=re.M)
+        render = re.sub(rf"^{key} = .*\n", "", render, flags=re.M)
     keys = {"seed": 1, **SETTINGS[label], "exposure": exposure}
     lines = "".join(f"{k} = {json.dumps(v)}\n" for k, v in keys.items())
-    text, n = re.subn(r"^(max_bounces = .*\n)", rf"\1{lines}", text, count=1, flags=re.M)
-    assert n == 1, "the paper spec has a max_bounces line"
-    return write_runnable(text, out / f"paper-{label}-{exposure}.toml")
+    render, n = re.subn(r"^(max_bounces = .*\n)", rf"\1{lines}", render, count=1, flags=re.M)
+    assert n == 1, "the paper spec's [render] has a max_bounces line"
+    return write_runnable(text[:start] + render + text[end:], out / f"paper-{label}-{exposure}.toml")
 
 
 def means(res, method):
